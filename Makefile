@@ -15,7 +15,7 @@ setup: $(STAMP)
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,fbx,dask]'
+	$(BIN)/python -m pip install --quiet -e '.[test,fbx,dask,video]'
 	touch $(STAMP)
 
 # The main job on the bundled sample: map the rig, detect supports and pattern, encode to

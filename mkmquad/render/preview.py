@@ -410,8 +410,24 @@ class Preview:
 # --------------------------------------------------------------------------- writing
 
 def ffmpeg_available() -> bool:
-    """Whether matplotlib finds the ffmpeg executable (``animation.ffmpeg_path``)."""
+    """Whether matplotlib finds the ffmpeg executable (``animation.ffmpeg_path``).
+
+    With no ffmpeg on the PATH and matplotlib's default path, the executable shipped by the
+    optional ``imageio-ffmpeg`` wheel (``pip install mkmquad[video]``) is used, so that MP4
+    works on a machine that has only pip; a path the user set is never replaced.
+    """
+    from matplotlib import rcParams
     from matplotlib.animation import FFMpegWriter
+    if FFMpegWriter.isAvailable():
+        return True
+    if rcParams["animation.ffmpeg_path"] != "ffmpeg":
+        return False
+    try:
+        import imageio_ffmpeg
+        exe = imageio_ffmpeg.get_ffmpeg_exe()
+    except (ImportError, RuntimeError):  # not installed, or no binary for this platform
+        return False
+    rcParams["animation.ffmpeg_path"] = exe
     return FFMpegWriter.isAvailable()
 
 

@@ -94,13 +94,21 @@ def test_png_is_one_still_of_the_requested_frame(run_cli, tmp_path):
 
 def _mp4_frames(path, w, h):
     """Frames of an MP4 decoded by ffmpeg to 8-bit grey: their count (bytes / (w h))."""
-    raw = subprocess.run([shutil.which("ffmpeg"), "-v", "error", "-i", str(path), "-f", "rawvideo",
+    raw = subprocess.run([_ffmpeg(), "-v", "error", "-i", str(path), "-f", "rawvideo",
                           "-pix_fmt", "gray", "-"], capture_output=True, check=True).stdout
     assert len(raw) % (w * h) == 0
     return len(raw) // (w * h)
 
 
-@pytest.mark.skipif(not shutil.which("ffmpeg"), reason="ffmpeg is not installed: MP4 output cannot be written")
+def _ffmpeg():
+    """The ffmpeg executable render uses (the PATH's, else imageio-ffmpeg's), or None."""
+    import matplotlib
+
+    from mkmquad.render.preview import ffmpeg_available
+    return shutil.which(matplotlib.rcParams["animation.ffmpeg_path"]) if ffmpeg_available() else None
+
+
+@pytest.mark.skipif(not _ffmpeg(), reason="no ffmpeg (PATH or imageio-ffmpeg): MP4 output cannot be written")
 def test_mp4_read_back(run_cli, tmp_path):
     out = tmp_path / "trot.mp4"
     res = run_cli("render", SAMPLES / "dog_trot.bvh", "-o", out, "--frames", "0:12", "--size", "160x96")
@@ -114,7 +122,7 @@ def test_mp4_read_back(run_cli, tmp_path):
         num, den = map(int, info["r_frame_rate"].split("/"))
         assert num / den == pytest.approx(60, rel=1e-3)  # MP4 keeps every frame, real time
     assert _mp4_frames(out, 160, 96) == 12
-    probe = subprocess.run([shutil.which("ffmpeg"), "-hide_banner", "-i", str(out)], capture_output=True, text=True)
+    probe = subprocess.run([_ffmpeg(), "-hide_banner", "-i", str(out)], capture_output=True, text=True)
     assert re.search(r"160x96\b.*\b60 fps", probe.stderr), probe.stderr
 
 
