@@ -62,7 +62,7 @@ def main(argv=None):
                 slide = max(slide, float(np.linalg.norm(E[s:e] - E[s], axis=-1).max()))
                 low = min(low, float(E[s:e, 1].min() - nm.ground_height))
         lh = rig.legs["LH"]
-        print(f"| {path.stem} | {m.n_frames} | {rig.legs['LF']['extremity']} | {lh['ankle']} / {lh.get('phalanx')} / "
+        print(f"| {path.stem} | {m.n_frames} | {rig.legs['LF']['extremity']} | {lh['distal']} / {lh.get('phalanx')} / "
               f"{lh['extremity']} | {err:.1e}, {err / morph.leg_length:.1e} | {slide * 1e3:.3f} | {low * 1e3:.1f} | "
               f"{dt:.2f} |")
 

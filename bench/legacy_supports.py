@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mkmquad.core.contact import SupportPhases, phases_from_mask
-from mkmquad.core.vocabulary import FEET, leg_roles
+from mkmquad.core.vocabulary import FEET, LEG_ROLES
 from mkmquad.rigging import QuadrupedRig, check_rig
 from mkmquad.errors import RigError, ValidationError
 
@@ -158,7 +158,7 @@ def distal_joints(motion, rig) -> np.ndarray:
     out = np.zeros((4, 3), dtype=np.int64)
     for k, foot in enumerate(FEET):
         leg = rig.legs[foot]
-        wrist = leg.get("wrist", leg.get("ankle"))
+        wrist = leg["distal"]
         ext = _joint_index(motion, rig, leg["extremity"])
         ph = _joint_index(motion, rig, leg["phalanx"]) if "phalanx" in leg else ext
         out[k] = (_joint_index(motion, rig, wrist), ph, ext)
@@ -173,7 +173,7 @@ def leg_lengths(motion, rig) -> np.ndarray:
     """
     out = np.zeros(4)
     for k, foot in enumerate(FEET):
-        chain = [_joint_index(motion, rig, rig.legs[foot][r]) for r in leg_roles(foot)
+        chain = [_joint_index(motion, rig, rig.legs[foot][r]) for r in LEG_ROLES
                  if r in rig.legs[foot]]
         p = motion.positions[:, chain]
         out[k] = float(np.median(np.linalg.norm(np.diff(p, axis=1), axis=-1).sum(axis=1)))

@@ -12,7 +12,7 @@ import re
 
 import numpy as np
 
-from mkmquad.core.vocabulary import FEET, leg_roles
+from mkmquad.core.vocabulary import FEET, LEG_ROLES
 from mkmquad.errors import RigError, ValidationError
 from mkmquad.rigging import QuadrupedRig, check_rig
 
@@ -73,7 +73,7 @@ def _joint_index(motion, rig, name) -> int:
 
 
 def distal_joints(motion, rig) -> np.ndarray:
-    """Skeleton indices ``(4, 3)`` of wrist, phalanx, extremity per foot.
+    """Skeleton indices ``(4, 3)`` of the distal (wrist/ankle), phalanx and extremity joints per foot.
 
     Feet without a phalanx joint repeat the extremity in the middle column, so the lowest
     point is always searched over exactly three columns (vectorized over feet).
@@ -81,10 +81,9 @@ def distal_joints(motion, rig) -> np.ndarray:
     out = np.zeros((4, 3), dtype=np.int64)
     for k, foot in enumerate(FEET):
         leg = rig.legs[foot]
-        wrist = leg.get("wrist", leg.get("ankle"))
         ext = _joint_index(motion, rig, leg["extremity"])
         ph = _joint_index(motion, rig, leg["phalanx"]) if "phalanx" in leg else ext
-        out[k] = (_joint_index(motion, rig, wrist), ph, ext)
+        out[k] = (_joint_index(motion, rig, leg["distal"]), ph, ext)
     return out
 
 
@@ -96,7 +95,7 @@ def leg_lengths(motion, rig) -> np.ndarray:
     """
     out = np.zeros(4)
     for k, foot in enumerate(FEET):
-        chain = [_joint_index(motion, rig, rig.legs[foot][r]) for r in leg_roles(foot)
+        chain = [_joint_index(motion, rig, rig.legs[foot][r]) for r in LEG_ROLES
                  if r in rig.legs[foot]]
         p = motion.positions[:, chain]
         out[k] = float(np.median(np.linalg.norm(np.diff(p, axis=1), axis=-1).sum(axis=1)))

@@ -154,19 +154,19 @@ def classify_pattern(motion, rig: QuadrupedRig, supports: SupportPhases, *, over
         raise ValidationError(f"supports: expected a positive height threshold, got {h!r}")
     h, g, pos = float(h), float(supports.ground_height), motion.positions
     wrist_under, phal_under, elev, has, n_sup = {}, {}, {}, {}, {}
-    tot = {"support": 0, "wrist": 0, "phal_support": 0, "phal": 0}
+    tot = {"support": 0, "distal": 0, "phal_support": 0, "phal": 0}
     angles_nophal = []
     for k, foot in enumerate(FEET):
         leg = rig.legs[foot]
         sup = contact[:, k]
         n = int(sup.sum())
         n_sup[foot] = n
-        w = pos[:, _index(motion, leg.get("wrist", leg.get("ankle")))]
+        w = pos[:, _index(motion, leg["distal"])]
         e = pos[:, _index(motion, leg["extremity"])]
         wu = (w[sup, 1] - g) < h
         wrist_under[foot] = _fraction(wu.sum(), n)
         tot["support"] += n
-        tot["wrist"] += int(wu.sum())
+        tot["distal"] += int(wu.sum())
         has[foot] = "phalanx" in leg
         if has[foot]:
             p = pos[:, _index(motion, leg["phalanx"])]
@@ -181,7 +181,7 @@ def classify_pattern(motion, rig: QuadrupedRig, supports: SupportPhases, *, over
         elev[foot] = float(np.median(ang)) if n else None
         if not has[foot]:
             angles_nophal.append(ang)
-    wrist_pooled = _fraction(tot["wrist"], tot["support"])
+    wrist_pooled = _fraction(tot["distal"], tot["support"])
     phal_pooled = _fraction(tot["phal"], tot["phal_support"])
     elev_pooled = float(np.median(np.concatenate(angles_nophal))) if angles_nophal and \
         sum(a.size for a in angles_nophal) else None

@@ -27,8 +27,8 @@ Tables of one (template, clip) pair, ``n`` sampled frames:
 
 * ``positions (n, J, 3)``: every joint, local frame, metres of the template;
 * ``reach (n, 4, 3)``: extremity minus leg root (``LF RF LH RH``);
-* ``sub (n, 4, 2)``: the sub-chain lengths ``|root wrist|``, ``|wrist extremity|``;
-* ``normals (n, 4, 3, 3)``: unit normals of the leg planes (wrist, mid, phalanx; the
+* ``sub (n, 4, 2)``: the sub-chain lengths ``|root distal|``, ``|distal extremity|``;
+* ``normals (n, 4, 3, 3)``: unit normals of the leg planes (distal, mid, phalanx; the
   conventions of ``normalized.model.TRACKS``), local frame.
 """
 
@@ -40,9 +40,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mkmquad.core.geometry import fill_invalid, norm, plane_normal
-from mkmquad.core.vocabulary import FEET, UP
+from mkmquad.core.vocabulary import FEET, LEG_ROLES, UP
 from mkmquad.errors import ValidationError
-from mkmquad.normalized.model import LEG_JOINTS, role_key
+from mkmquad.normalized.model import role_key
 
 #: body parts of the runtime's priority blending (docs/method.md 4.4), in array order
 PARTS = ("root", "spine", "neck", "head", "tail") + FEET
@@ -125,7 +125,7 @@ class Template:
     index : dict
         Role key -> joint index.
     legs : ndarray of int (4, 5)
-        Joint index of root mid wrist phalanx extremity per leg; the phalanx column is -1
+        Joint index of root mid distal phalanx extremity per leg; the phalanx column is -1
         where the leg has none.
     part : ndarray of int (J,)
         Index into ``PARTS`` of every joint.
@@ -222,7 +222,7 @@ def make_template(key: str, morph) -> Template:
     index = {k: skel.index(morph.joint_name(k)) for k in morph.role_keys()}
     legs = np.full((4, 5), -1, dtype=np.int64)
     for i, foot in enumerate(FEET):
-        for r, role in enumerate(LEG_JOINTS):
+        for r, role in enumerate(LEG_ROLES):
             k = role_key(foot, role)
             if k in index:
                 legs[i, r] = index[k]

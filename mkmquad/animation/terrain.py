@@ -48,11 +48,11 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d, uniform_filter1d
 
 from mkmquad.core.vocabulary import UP
-from mkmquad.core.vocabulary import FEET, FORE
+from mkmquad.core.vocabulary import FEET, FORE, LEG_ROLES
 from mkmquad.core.geometry import norm, place, plane_normal_or, segment_frame, unit
 from mkmquad.errors import ValidationError
 from mkmquad.normalized.decode import LOWER_SMOOTH_S, decode, fit_triangle
-from mkmquad.normalized.model import LEG_JOINTS, Morphology, role_key
+from mkmquad.normalized.model import Morphology, role_key
 
 #: passes of the pelvis lowering for fore feet out of the front's reach (secant steps on
 #: what is still missing; a few suffice on a step)
@@ -193,10 +193,10 @@ def _classify(morph: Morphology):
         if part != "spine":
             root_j = index[role_key(part, "root")]
             if role != "root" or (root_j in chain[:-1]):
-                roles = [r for r in LEG_JOINTS if role_key(part, r) in index]
+                roles = [r for r in LEG_ROLES if role_key(part, r) in index]
                 k = roles.index(role)
                 ra, rb = (roles[k], roles[k + 1]) if k + 1 < len(roles) else (roles[k - 1], roles[k])
-                lower = "phalanx" if role_key(part, "phalanx") in index else "wrist"
+                lower = "phalanx" if role_key(part, "phalanx") in index else "distal"
                 legs[j] = (part, ra, rb, "mid" if ra in ("root", "mid") else lower, role)
             else:
                 (front if part in FORE else back).append(j)
@@ -493,9 +493,9 @@ def _rebuild_leg(i, P, out, target, Rm, morphology, cls, lateral):
         Frames whose limb length cannot be fitted (the foot stops at the leg's length).
     """
     foot, ix = FEET[i], cls["index"]
-    roles = [r for r in LEG_JOINTS if role_key(foot, r) in ix]
+    roles = [r for r in LEG_ROLES if role_key(foot, r) in ix]
     J = {r: ix[role_key(foot, r)] for r in roles}
-    R0, M0, W0, E0 = (P[:, :, J[r]] for r in ("root", "mid", "wrist", "extremity"))
+    R0, M0, W0, E0 = (P[:, :, J[r]] for r in ("root", "mid", "distal", "extremity"))
     fallback, _ = unit(lateral, fallback=np.array([1.0, 0.0, 0.0]))
     nw = plane_normal_or(E0 - R0, W0 - R0, fallback)
     nm = plane_normal_or(W0 - R0, M0 - R0, nw)
@@ -513,15 +513,15 @@ def _rebuild_leg(i, P, out, target, Rm, morphology, cls, lateral):
     u, _ = unit(Et - R, fallback=np.array([0.0, -1.0, 0.0]))
     Et = np.where(ok[..., None], Et, R + u * (a + b)[..., None])
     W = place(R, Et - R, nw, a, b)
-    new_leg = {"root": R, "mid": place(R, W - R, nm, seg[0], seg[1]), "wrist": W, "extremity": Et}
+    new_leg = {"root": R, "mid": place(R, W - R, nm, seg[0], seg[1]), "distal": W, "extremity": Et}
     if has_ph:
         new_leg["phalanx"] = place(W, Et - W, nph, seg[2], seg[3])
     old = {r: P[:, :, J[r]] for r in roles}
     planes_old = {"mid": plane_normal_or(W0 - R0, M0 - R0, plane_normal_or(E0 - R0, W0 - R0, fallback)),
-                  "wrist": plane_normal_or(E0 - R0, W0 - R0, fallback)}
-    planes_old["phalanx"] = (plane_normal_or(E0 - W0, P[:, :, J["phalanx"]] - W0, planes_old["wrist"])
-                             if has_ph else planes_old["wrist"])
-    planes_new = {"mid": nm, "wrist": nw, "phalanx": nph}
+                  "distal": plane_normal_or(E0 - R0, W0 - R0, fallback)}
+    planes_old["phalanx"] = (plane_normal_or(E0 - W0, P[:, :, J["phalanx"]] - W0, planes_old["distal"])
+                             if has_ph else planes_old["distal"])
+    planes_new = {"mid": nm, "distal": nw, "phalanx": nph}
     for r in roles:
         out[:, :, J[r]] = new_leg[r]
     # unmapped joints anchored on this leg: rigid in their segment's frame

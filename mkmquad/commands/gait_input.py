@@ -99,17 +99,14 @@ def _load_s4d(path, *, need_signals=False) -> GaitInput:
     """Stored supports and pattern; root trajectory and hips from the analytic decode."""
     from mkmquad.normalized import s4d
     from mkmquad.normalized.decode import decode_motion
-    from mkmquad.core.vocabulary import FEET, anatomical_role
-    from mkmquad.rigging import QuadrupedRig
+    from mkmquad.normalized.model import rig_from_roles
 
     nm = s4d.read(path)
     sup = nm.supports
     pattern = nm.pattern.get("value") if isinstance(nm.pattern, dict) else nm.pattern
     # The source morphology reproduces the captured joints: pelvis and hips in metres.
     motion = decode_motion(nm, rotations=False)
-    roles = nm.morphology.roles
-    legs = {f: {anatomical_role(f, k): v for k, v in roles["legs"][f].items()} for f in FEET}
-    rig = QuadrupedRig(dict(roles["spine"]), legs, tuple(motion.names), "s4d")
+    rig = rig_from_roles(nm.morphology.roles, motion.names, "s4d")
     root, hip_h = root_and_hip_height(motion, rig, sup.ground_height)
     signals = None
     if need_signals:

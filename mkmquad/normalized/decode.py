@@ -21,14 +21,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from mkmquad.core.vocabulary import FEET, FORE
+from mkmquad.core.vocabulary import FEET, FORE, LEG_ROLES
 from mkmquad.core.kinematics import rest_positions
 from mkmquad.core.rotations import matrix_from_quat
 from mkmquad.errors import ValidationError
 from mkmquad.core.vocabulary import UP
 from mkmquad.core.geometry import apply, chain_apex, norm, place, spine_spline, unit
 from mkmquad.normalized.target_bones import fit_bones
-from mkmquad.normalized.model import LEG_JOINTS, SPINE_ORDER, SPINE_SEGMENTS, Morphology, NormalizedMotion, role_key
+from mkmquad.normalized.model import SPINE_ORDER, SPINE_SEGMENTS, Morphology, NormalizedMotion, role_key
 from mkmquad.normalized.morphology import (anchor_frame, base_point, make_spline_eval, spine_knots)
 
 #: seconds over which a pinned extremity's offset fades out before and after its phase
@@ -230,7 +230,7 @@ def _decode(nm, morphology, constraints):
     normals = {}
     unreachable = {}
     n = nm.n_frames
-    for kind in ("mid", "wrist", "phalanx"):
+    for kind in ("mid", "distal", "phalanx"):
         normals[kind] = np.full((n, 4, 3), np.nan)
     src_phalanx = nm.morphology.has_phalanx
     for i, foot in enumerate(FEET):
@@ -255,12 +255,12 @@ def _decode(nm, morphology, constraints):
                 E = np.where(reached[:, None], E, R + u * (a + b)[:, None])
                 pos[role_key(foot, "extremity")] = E
         W = place(R, E - R, nw, a, b)
-        pos[role_key(foot, "wrist")] = W
+        pos[role_key(foot, "distal")] = W
         pos[role_key(foot, "mid")] = place(R, W - R, nmid, seg[0], seg[1])
         if has_ph:
             pos[role_key(foot, "phalanx")] = place(W, E - W, nph, seg[2], seg[3])
         normals["mid"][:, i] = nmid
-        normals["wrist"][:, i] = nw
+        normals["distal"][:, i] = nw
         normals["phalanx"][:, i] = nph if has_ph else np.nan
     if retarget:
         report["unreachable_frames"] = unreachable
@@ -578,17 +578,17 @@ def _twist_references(morph: Morphology, dec: dict, skel) -> dict:
     """``{joint index: (rest normal, world normals (F, 3))}`` for the leg joints.
 
     Each leg bone turns about its own axis as its reference plane does: root and mid use
-    the mid plane, wrist and phalanx joints the lower plane (phalanx plane, else the
-    wrist plane).  Both normals are made orthogonal to the bone so the frame fit is exact.
+    the mid plane, distal and phalanx joints the lower plane (phalanx plane, else the
+    distal plane).  Both normals are made orthogonal to the bone so the frame fit is exact.
     """
     rest = rest_positions(skel)
     pos, normals = dec["pos"], dec["normals"]
     P = dec["frames"][0]
     out = {}
     for i, foot in enumerate(FEET):
-        chain = [r for r in LEG_JOINTS if morph.joint_name(role_key(foot, r)) is not None]
+        chain = [r for r in LEG_ROLES if morph.joint_name(role_key(foot, r)) is not None]
         idx = {r: skel.index(morph.joint_name(role_key(foot, r))) for r in chain}
-        lower = "phalanx" if morph.has_phalanx[i] else "wrist"
+        lower = "phalanx" if morph.has_phalanx[i] else "distal"
         side = [morph.joint_name(role_key(f, "root")) for f in ((FEET[0], FEET[1]) if foot in FORE else (FEET[2], FEET[3]))]
         lateral = rest[skel.index(side[0])] - rest[skel.index(side[1])]
         for k, r in enumerate(chain[:-1]):
@@ -596,13 +596,13 @@ def _twist_references(morph: Morphology, dec: dict, skel) -> dict:
             kind = "mid" if r in ("root", "mid") else lower
             # Rest normal of the same plane, from the rest pose.
             if kind == "mid":
-                a, b, c = rest[idx["root"]], rest[idx["mid"]], rest[idx["wrist"]]
+                a, b, c = rest[idx["root"]], rest[idx["mid"]], rest[idx["distal"]]
                 rn = np.cross(c - a, b - a)
             elif kind == "phalanx":
-                a, b, c = rest[idx["wrist"]], rest[idx["phalanx"]], rest[idx["extremity"]]
+                a, b, c = rest[idx["distal"]], rest[idx["phalanx"]], rest[idx["extremity"]]
                 rn = np.cross(c - a, b - a)
             else:
-                a, b, c = rest[idx["root"]], rest[idx["wrist"]], rest[idx["extremity"]]
+                a, b, c = rest[idx["root"]], rest[idx["distal"]], rest[idx["extremity"]]
                 rn = np.cross(c - a, b - a)
             world = normals[kind][:, i]
             if np.linalg.norm(rn) < 1e-9 * max(np.linalg.norm(c - a) ** 2, 1e-300):

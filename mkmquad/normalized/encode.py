@@ -110,7 +110,7 @@ def _leg_tracks(pos, P, morph, n):
     for i, foot in enumerate(FEET):
         top = pos[role_key("spine", "bust" if foot in FORE else "pelvis")]
         R = pos[role_key(foot, "root")]
-        W = pos[role_key(foot, "wrist")]
+        W = pos[role_key(foot, "distal")]
         E = pos[role_key(foot, "extremity")]
         d, length = unit(R - top, fallback=np.array([1.0, 0.0, 0.0]))
         link_direction[:, i] = apply_t(P, d)
@@ -183,7 +183,7 @@ def encode(motion, rig: QuadrupedRig, supports=None, pattern=None, *, settings: 
         bust_orientation=bust_orientation, head_orientation=head_orientation,
         spine_direction=spine_direction, spine_scale=spine_scale,
         link_direction=link_direction, link_scale=link_scale, leg_direction=leg_direction,
-        s1=s1, s2=s2, s3=s3, plane_wrist=an.local_normals["wrist"], plane_mid=an.local_normals["mid"],
+        s1=s1, s2=s2, s3=s3, plane_wrist=an.local_normals["distal"], plane_mid=an.local_normals["mid"],
         plane_phalanx=an.local_normals["phalanx"], ground_height=g, morphology=morph,
         supports=supports, pattern=pattern_dict(pattern), metadata=meta)
     return _with_placement_tracks(nm, motion)

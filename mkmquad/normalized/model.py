@@ -29,13 +29,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from mkmquad.core.vocabulary import FEET, FORE, GENERIC_ROLES, leg_roles
+from mkmquad.core.vocabulary import FEET, FORE, LEG_ROLES
 from mkmquad.core.contact import SupportPhases
 from mkmquad.core.skeleton import Skeleton
 from mkmquad.errors import ValidationError, warn
 
-#: leg joints, top to bottom (generic role names; ``phalanx`` optional)
-LEG_JOINTS = GENERIC_ROLES  # ("root", "mid", "wrist", "phalanx", "extremity")
 #: spine control points in spline order (head first); ``tail_tip`` optional
 SPINE_ORDER = ("head", "neck", "bust", "pelvis", "tail_tip")
 #: spine segments as (child, parent): each control point hangs from its neighbour toward the pelvis
@@ -205,7 +203,7 @@ class Morphology:
         return np.nansum(self.segment_lengths[:, 2:], axis=1)
 
     def joint_name(self, key: str) -> str | None:
-        """Joint name of a role key (``"spine/head"``, ``"RF/wrist"``), None when absent."""
+        """Joint name of a role key (``"spine/head"``, ``"RF/distal"``), None when absent."""
         part, role = key.split("/")
         if part == "spine":
             return self.roles["spine"].get(role)
@@ -215,7 +213,7 @@ class Morphology:
         """Role keys of every mapped joint, spine first (``SPINE_ORDER``), then legs."""
         keys = [role_key("spine", r) for r in SPINE_ORDER if r in self.roles["spine"]]
         for foot in FEET:
-            keys += [role_key(foot, r) for r in LEG_JOINTS if r in self.roles["legs"][foot]]
+            keys += [role_key(foot, r) for r in LEG_ROLES if r in self.roles["legs"][foot]]
         return keys
 
     def scaled(self, k: float) -> "Morphology":
@@ -246,22 +244,16 @@ class Morphology:
 
 
 def rig_roles(rig) -> dict:
-    """A QuadrupedRig as the morphology's role dict (generic leg role names)."""
-    legs = {}
-    for foot in FEET:
-        anat = leg_roles(foot)
-        legs[foot] = {GENERIC_ROLES[anat.index(r)]: name for r, name in rig.legs[foot].items() if r in anat}
+    """A QuadrupedRig as the morphology's role dict (leg roles of ``LEG_ROLES``)."""
+    legs = {foot: dict(rig.legs[foot]) for foot in FEET}
     spine = {r: rig.spine[r] for r in SPINE_ORDER if r in rig.spine}
     return {"spine": spine, "legs": legs}
 
 
 def rig_from_roles(roles: dict, names, method: str = "s4d"):
-    """The QuadrupedRig (anatomical role names) of a morphology's role dict."""
+    """The QuadrupedRig of a morphology's role dict."""
     from mkmquad.rigging import QuadrupedRig
-    legs = {}
-    for foot in FEET:
-        anat = leg_roles(foot)
-        legs[foot] = {anat[GENERIC_ROLES.index(r)]: n for r, n in roles["legs"][foot].items()}
+    legs = {foot: {r: roles["legs"][foot][r] for r in LEG_ROLES if r in roles["legs"][foot]} for foot in FEET}
     return QuadrupedRig(spine=dict(roles["spine"]), legs=legs, names=tuple(names), method=method)
 
 

@@ -11,12 +11,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mkmquad.core.vocabulary import FEET, FORE
+from mkmquad.core.vocabulary import FEET, FORE, LEG_ROLES
 from mkmquad.rigging import QuadrupedRig, check_rig
 from mkmquad.core.skeleton import Skeleton
 from mkmquad.errors import ValidationError
 from mkmquad.core.geometry import (nearest_rotation, apply, apply_t, body_frame, chain_apex, fill_invalid, norm, plane_normal, sample_frames, segment_frame, spine_spline, unit)
-from mkmquad.normalized.model import (LEG_JOINTS, SPINE_ORDER, SPINE_SEGMENTS, Morphology, Placement,
+from mkmquad.normalized.model import (SPINE_ORDER, SPINE_SEGMENTS, Morphology, Placement,
                                       rig_roles, role_key)
 
 #: an FK-aligned body frame is used only when it stays this close (mean angle, degrees) to
@@ -46,7 +46,7 @@ class Analysis:
     P, B, H : ndarray (F, 3, 3)
         Pelvis, bust and head frames (world <- frame).
     normals : dict
-        ``{"mid"|"wrist"|"phalanx": (F, 4, 3)}`` world unit normals, invalid frames
+        ``{"mid"|"distal"|"phalanx": (F, 4, 3)}`` world unit normals, invalid frames
         filled from neighbours (NaN for legs without a phalanx joint).
     local_normals : dict
         The same in each leg's root frame (B for fore legs, P for hind legs).
@@ -160,13 +160,13 @@ def body_frames(pos: dict, has_tail=None):
 def leg_normals(pos: dict, foot: str):
     """World plane normals of one leg and their validity, each ``(F, 3)`` / ``(F,)``.
 
-    ``mid``: plane (root, mid, wrist); ``wrist``: plane (root, wrist, extremity);
-    ``phalanx``: plane (wrist, phalanx, extremity) -- None without a phalanx joint.
+    ``mid``: plane (root, mid, distal); ``distal``: plane (root, distal, extremity);
+    ``phalanx``: plane (distal, phalanx, extremity) -- None without a phalanx joint.
     Orientation: ``n = unit((far - origin) x (apex - origin))`` so the apex is at
     ``+ (n x u)`` from the base, ``u`` the base direction.
     """
-    R, M, W, E = (pos[role_key(foot, r)] for r in ("root", "mid", "wrist", "extremity"))
-    out = {"mid": plane_normal(W - R, M - R), "wrist": plane_normal(E - R, W - R)}
+    R, M, W, E = (pos[role_key(foot, r)] for r in ("root", "mid", "distal", "extremity"))
+    out = {"mid": plane_normal(W - R, M - R), "distal": plane_normal(E - R, W - R)}
     key = role_key(foot, "phalanx")
     out["phalanx"] = plane_normal(E - W, pos[key] - W) if key in pos else None
     return out
@@ -178,7 +178,7 @@ def analyse(motion, rig) -> Analysis:
     skel = motion.skeleton
     keys = [role_key("spine", r) for r in SPINE_ORDER if r in roles["spine"]]
     for foot in FEET:
-        keys += [role_key(foot, r) for r in LEG_JOINTS if r in roles["legs"][foot]]
+        keys += [role_key(foot, r) for r in LEG_ROLES if r in roles["legs"][foot]]
     idx = {}
     for k in keys:
         part, role = k.split("/")
@@ -219,8 +219,8 @@ def analyse(motion, rig) -> Analysis:
                 frame_source["head"] = "triangle"
     P, B, H = frames["pelvis"], frames["bust"], frames["head"]
     n = motion.n_frames
-    normals = {k: np.full((n, 4, 3), np.nan) for k in ("mid", "wrist", "phalanx")}
-    local = {k: np.full((n, 4, 3), np.nan) for k in ("mid", "wrist", "phalanx")}
+    normals = {k: np.full((n, 4, 3), np.nan) for k in ("mid", "distal", "phalanx")}
+    local = {k: np.full((n, 4, 3), np.nan) for k in ("mid", "distal", "phalanx")}
     for i, foot in enumerate(FEET):
         frame = B if foot in FORE else P
         for kind, val in leg_normals(pos, foot).items():
@@ -240,8 +240,8 @@ def analyse(motion, rig) -> Analysis:
 # --------------------------------------------------------------------------- anchors
 
 def lower_normal_kind(has_phalanx: bool) -> str:
-    """Plane holding the wrist -> extremity segments: the phalanx plane, else the wrist plane."""
-    return "phalanx" if has_phalanx else "wrist"
+    """Plane holding the distal -> extremity segments: the phalanx plane, else the distal plane."""
+    return "phalanx" if has_phalanx else "distal"
 
 
 def anchor_frame(key: str, pos: dict, P, B, H, normals: dict) -> np.ndarray:
@@ -251,7 +251,7 @@ def anchor_frame(key: str, pos: dict, P, B, H, normals: dict) -> np.ndarray:
         return {"pelvis": P, "tail_tip": P, "bust": B, "neck": B, "head": H}[role]
     i = FEET.index(part)
     has_ph = role_key(part, "phalanx") in pos
-    chain = [r for r in LEG_JOINTS if role_key(part, r) in pos]
+    chain = [r for r in LEG_ROLES if role_key(part, r) in pos]
     k = chain.index(role)
     a, b = (chain[k], chain[k + 1]) if k + 1 < len(chain) else (chain[k - 1], chain[k])
     kind = "mid" if a in ("root", "mid") else lower_normal_kind(has_ph)
@@ -314,7 +314,7 @@ def _model_segments(roles):
     for foot in FEET:
         top = "bust" if foot in FORE else "pelvis"
         out.append((role_key("spine", top), role_key(foot, "root"), "lerp"))
-        chain = [r for r in LEG_JOINTS if r in roles["legs"][foot]]
+        chain = [r for r in LEG_ROLES if r in roles["legs"][foot]]
         out += [(role_key(foot, a), role_key(foot, b), "lerp") for a, b in zip(chain, chain[1:])]
     return out
 
@@ -345,7 +345,7 @@ def morphology_from_motion(motion, rig, analysis: Analysis | None = None) -> Mor
     seg = np.full((4, 4), np.nan)
     links = np.zeros(4)
     for i, foot in enumerate(FEET):
-        chain = [role_key(foot, r) for r in LEG_JOINTS if r in roles["legs"][foot]]
+        chain = [role_key(foot, r) for r in LEG_ROLES if r in roles["legs"][foot]]
         for k, (a, b) in enumerate(zip(chain, chain[1:])):
             seg[i, k] = _median_distance(pos[a], pos[b])
         top = role_key("spine", "bust" if foot in FORE else "pelvis")
@@ -599,7 +599,7 @@ def _decoded_skeleton(motion, roles, an, mapped, choices):
         if c in roles["spine"]:
             parent_key[role_key("spine", c)] = role_key("spine", p)
     for foot in FEET:
-        chain = [role_key(foot, r) for r in LEG_JOINTS if r in roles["legs"][foot]]
+        chain = [role_key(foot, r) for r in LEG_ROLES if r in roles["legs"][foot]]
         top = role_key("spine", "bust" if foot in FORE else "pelvis")
         for a, b in zip([top] + chain, chain):
             parent_key[b] = a

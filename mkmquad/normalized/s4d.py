@@ -34,7 +34,7 @@ import os
 import numpy as np
 
 from mkmquad.core.jsonable import json_default
-from mkmquad.core.vocabulary import FEET
+from mkmquad.core.vocabulary import FEET, LEG_ROLES
 from mkmquad.errors import FormatError, S4DVersionError
 
 FORMAT = "mkmquad-s4d"
@@ -46,7 +46,13 @@ READ_VERSIONS = (1, 2)
 LIBVER = ("v110", "v110")
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 _FILTERS = dict(compression="gzip", compression_opts=4, shuffle=True, fletcher32=True)
+#: the role columns of /morphology/roles/legs as the file's description names them (the
+#: schema's words, kept as written in version 1 files); column c holds role LEG_ROLES[c]
 LEG_ROLE_COLUMNS = ("root", "mid", "wrist", "phalanx", "extremity")
+#: role keys as the placement datasets write them ("LF/wrist") <-> role keys inside ("LF/distal")
+_KEY_OF_FILE = {f"{foot}/{col}": f"{foot}/{role}" for foot in FEET
+                for col, role in zip(LEG_ROLE_COLUMNS, LEG_ROLES) if col != role}
+_FILE_OF_KEY = {v: k for k, v in _KEY_OF_FILE.items()}
 SPINE_ROLE_COLUMNS = ("head", "neck", "bust", "pelvis", "tail_tip")
 
 
@@ -265,7 +271,7 @@ def _write_morphology(g, morph):
     ro = g.create_group("roles")
     spine = [morph.roles["spine"].get(r, "") for r in SPINE_ROLE_COLUMNS]
     _str_dataset(ro, "spine", spine, "joint name per role " + " ".join(SPINE_ROLE_COLUMNS) + " ('' = absent)")
-    legs = [morph.roles["legs"][f].get(r, "") for f in FEET for r in LEG_ROLE_COLUMNS]
+    legs = [morph.roles["legs"][f].get(r, "") for f in FEET for r in LEG_ROLES]
     ds = _str_dataset(ro, "legs", legs, "joint name per (foot, role), row-major (LF RF LH RH) x "
                       "(" + " ".join(LEG_ROLE_COLUMNS) + "), '' = absent")
     ds.attrs["shape"] = np.array([4, 5], dtype=np.int64)
@@ -273,8 +279,8 @@ def _write_morphology(g, morph):
     _set_str(pl, "description", "unmapped joints: base(kind) + anchor frame @ offset (docs/s4d.md)")
     p = morph.placement
     _str_dataset(pl, "joints", p.joints)
-    _str_dataset(pl, "anchor", p.anchor, "role key of the anchor")
-    _str_dataset(pl, "target", p.target, "role key of the far end ('' for kind joint)")
+    _str_dataset(pl, "anchor", [_FILE_OF_KEY.get(k, k) for k in p.anchor], "role key of the anchor")
+    _str_dataset(pl, "target", [_FILE_OF_KEY.get(k, k) for k in p.target], "role key of the far end ('' for kind joint)")
     _str_dataset(pl, "kind", p.kind, "joint | lerp | spline")
     _dataset(pl, "fraction", p.fraction, units="1")
     _dataset(pl, "offset", p.offset, units="m", frame="anchor", columns="x y z")
@@ -444,11 +450,13 @@ def _read(path, f, version=FORMAT_VERSION):
     spine_roles = r.strings("morphology/roles/spine", len(SPINE_ROLE_COLUMNS))
     leg_roles = r.strings("morphology/roles/legs", len(FEET) * len(LEG_ROLE_COLUMNS))
     roles = {"spine": {k: v for k, v in zip(SPINE_ROLE_COLUMNS, spine_roles) if v},
-             "legs": {foot: {k: leg_roles[i * 5 + c] for c, k in enumerate(LEG_ROLE_COLUMNS) if leg_roles[i * 5 + c]}
+             "legs": {foot: {k: leg_roles[i * 5 + c] for c, k in enumerate(LEG_ROLES) if leg_roles[i * 5 + c]}
                       for i, foot in enumerate(FEET)}}
     pj = r.strings("morphology/placement/joints")
     m = len(pj)
-    placement = Placement(pj, r.strings("morphology/placement/anchor", m), r.strings("morphology/placement/target", m),
+    anchor, target = ([_KEY_OF_FILE.get(k, k) for k in r.strings(f"morphology/placement/{d}", m)]
+                      for d in ("anchor", "target"))
+    placement = Placement(pj, anchor, target,
                           r.strings("morphology/placement/kind", m), r.array("morphology/placement/fraction", (m,)),
                           r.array("morphology/placement/offset", (m, 3)), r.array("morphology/placement/residual", (m,)),
                           _keep_lengths(r, f, m, version))
@@ -505,15 +513,14 @@ def _loads(path, text, what):
 
 
 def _check_roles(path, roles, skel, placement):
-    from mkmquad.normalized.model import LEG_JOINTS
     need = ("pelvis", "bust", "neck", "head")
     missing = [r for r in need if r not in roles["spine"]]
     if missing:
         raise FormatError(path, "bad /morphology/roles/spine", expected="pelvis bust neck head", found=f"missing {missing}")
     for foot in FEET:
-        miss = [r for r in LEG_JOINTS if r != "phalanx" and r not in roles["legs"][foot]]
+        miss = [col for col, r in zip(LEG_ROLE_COLUMNS, LEG_ROLES) if r != "phalanx" and r not in roles["legs"][foot]]
         if miss:
-            raise FormatError(path, f"bad /morphology/roles/legs ({foot})", expected=" ".join(LEG_JOINTS),
+            raise FormatError(path, f"bad /morphology/roles/legs ({foot})", expected=" ".join(LEG_ROLE_COLUMNS),
                               found=f"missing {miss}")
     for name in list(roles["spine"].values()) + [v for leg in roles["legs"].values() for v in leg.values()] \
             + list(placement.joints):

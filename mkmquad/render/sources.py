@@ -182,13 +182,10 @@ def gait_segments(positions, rig, supports) -> list:
 
 
 def rig_from_s4d(nm, names):
-    """The QuadrupedRig stored in an S4D morphology (generic leg roles made anatomical)."""
-    from mkmquad.core.vocabulary import anatomical_role
-    from mkmquad.rigging import QuadrupedRig
+    """The QuadrupedRig stored in an S4D morphology."""
+    from mkmquad.normalized.model import rig_from_roles
 
-    roles = nm.morphology.roles
-    legs = {f: {anatomical_role(f, k): v for k, v in roles["legs"][f].items()} for f in FEET}
-    return QuadrupedRig(dict(roles["spine"]), legs, tuple(names), "s4d")
+    return rig_from_roles(nm.morphology.roles, names, "s4d")
 
 
 def from_s4d(path) -> PreviewSource:

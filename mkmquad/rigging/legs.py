@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mkmquad.core.vocabulary import FEET, FOOT_SIDE_LIMB, leg_roles
+from mkmquad.core.vocabulary import FEET, FOOT_SIDE_LIMB, LEG_ROLES, ROLE_NAMES
 from mkmquad.core.geometry import unit_or_none
 from mkmquad.errors import RigError
 from mkmquad.rigging.nubs import horselink_by_name
@@ -35,8 +35,9 @@ def _legs_by_names(ctx):
         leg = _Leg(ctx, top, leaf, ctx.parents[top])
         leg.roles = _roles_on_chain(ctx, leg.chain, limb)
         if leg.roles is None:
+            top3 = ", ".join(ROLE_NAMES[foot][r] for r in LEG_ROLES[:3])
             problems.append(f"{foot}: chain {' > '.join(ctx.names[j] for j in leg.full)} is too short "
-                            f"(expected at least 4 joints: {', '.join(leg_roles(foot)[:3])}, extremity)")
+                            f"(expected at least 4 joints: {top3}, extremity)")
             continue
         if used & set(leg.full):
             problems.append(f"{foot}: its chain shares joints with another leg")
@@ -173,7 +174,7 @@ def _fore_hind(ctx, pa, pb):
     # (weakly) the hierarchy usually starts at the hips.
     feet, total = 0.0, 0.0
     for lg in pa + pb:
-        v = ctx.ref[lg.roles["extremity"]] - ctx.ref[lg.roles["wrist"]]
+        v = ctx.ref[lg.roles["extremity"]] - ctx.ref[lg.roles["distal"]]
         feet += float(_horizontal(v) @ axis)
         total += float(np.linalg.norm(v))
     score = 2.0 * (feet / total if total > 0 else 0.0)

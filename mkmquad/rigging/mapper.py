@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mkmquad.core.vocabulary import (FEET, FORE, FOOT_SIDE_LIMB, FORE_ROLES, GENERIC_ROLES, HIND, HIND_ROLES,
-                                     OPTIONAL_LEG_ROLES, SPINE_REQUIRED, SPINE_ROLES, anatomical_role,
-                                     generic_role, leg_roles)
+from mkmquad.core.vocabulary import (FEET, FORE, FOOT_SIDE_LIMB, HIND, LEG_ROLES, OPTIONAL_LEG_ROLES, ROLE_NAMES,
+                                     SPINE_REQUIRED, SPINE_ROLES)
 from mkmquad.core.geometry import unit_or_none
 from mkmquad.core.kinematics import rest_positions
 from mkmquad.errors import RigError
@@ -99,10 +98,11 @@ def _auto_flat(ctx):
                     mine.append(j)
         roles = _greedy_roles(ctx, mine, limb)
         clav[foot] = roles.pop("clav", None)
-        need = ("root", "mid", "wrist", "extremity")
-        miss = [anatomical_role(foot, r) for r in need if r not in roles]
+        need = ("root", "mid", "distal", "extremity")
+        words = ROLE_NAMES[foot]
+        miss = [words[r] for r in need if r not in roles]
         if miss:
-            got = ", ".join(f"{anatomical_role(foot, r)}={ctx.names[j]}" for r, j in roles.items()) or "nothing"
+            got = ", ".join(f"{words[r]}={ctx.names[j]}" for r, j in roles.items()) or "nothing"
             problems.append(f"{foot}: found {got}, missing {', '.join(miss)}")
             continue
         legs[foot] = dict(roles, _joints=mine)
@@ -167,8 +167,7 @@ def map_quadruped(skeleton, positions=None, role_map=None) -> QuadrupedRig:
         if auto_error is not None:
             raise auto_error
         spine, legs_g, method = auto
-        legs = {f: {anatomical_role(f, r): ctx.names[legs_g[f][r]] for r in GENERIC_ROLES if r in legs_g[f]}
-                for f in FEET}
+        legs = {f: {r: ctx.names[legs_g[f][r]] for r in LEG_ROLES if r in legs_g[f]} for f in FEET}
         rig = QuadrupedRig(spine, legs, skeleton.names, method, tuple(dict.fromkeys(ctx.notes)))
     else:
         rig = _merge(ctx, given, auto, auto_error)
@@ -182,7 +181,7 @@ def _complete(given) -> bool:
         return False
     for foot in FEET:
         roles = given["legs"].get(foot, {})
-        if any(not roles.get(r) for r in leg_roles(foot) if r not in OPTIONAL_LEG_ROLES):
+        if any(not roles.get(r) for r in LEG_ROLES if r not in OPTIONAL_LEG_ROLES):
             return False
     return True
 
@@ -227,17 +226,16 @@ def _merge(ctx, given, auto, auto_error) -> QuadrupedRig:
         out = {}
         auto_leg = {}
         if auto is not None:
-            auto_leg = {anatomical_role(foot, r): ctx.names[a_legs[assign[foot]][r]] for r in GENERIC_ROLES
-                        if r in a_legs[assign[foot]]}
-        for role in leg_roles(foot):
+            auto_leg = {r: ctx.names[a_legs[assign[foot]][r]] for r in LEG_ROLES if r in a_legs[assign[foot]]}
+        for role in LEG_ROLES:
             if role in mine:
                 if mine[role]:
                     out[role] = mine[role]
             elif role in auto_leg:
                 if role in OPTIONAL_LEG_ROLES and complete:
-                    # Only with the mapped wrist and extremity: a phalanx between other joints is wrong.
-                    w = anatomical_role(foot, "wrist")
-                    if auto_leg.get(w) != mine.get(w) or auto_leg.get("extremity") != mine.get("extremity"):
+                    # Only with the mapped distal joint and extremity: a phalanx between other joints is wrong.
+                    if (auto_leg.get("distal") != mine.get("distal")
+                            or auto_leg.get("extremity") != mine.get("extremity")):
                         continue
                 out[role] = auto_leg[role]
                 used_auto = True
@@ -255,6 +253,7 @@ def _check_order(ctx, rig, given):
     owner = {}
     for foot in FEET:
         for role, name in rig.legs[foot].items():
+            role = ROLE_NAMES[foot][role]
             if name in owner and owner[name][0] != foot:
                 raise RigError(f"{src}{foot} {role} = {name!r}: expected each joint in one leg, "
                                f"found it also in {owner[name][0]} ({owner[name][1]})")
@@ -265,14 +264,13 @@ def _check_order(ctx, rig, given):
     if ctx.flat:
         return
     for foot in FEET:
-        chain = [(r, rig.legs[foot][r]) for r in leg_roles(foot) if r in rig.legs[foot]]
+        chain = [(ROLE_NAMES[foot][r], rig.legs[foot][r]) for r in LEG_ROLES if r in rig.legs[foot]]
         for (r1, n1), (r2, n2) in zip(chain, chain[1:]):
             if not ctx.is_ancestor(ctx.names.index(n1), ctx.names.index(n2)):
                 raise RigError(f"{src}leg {foot}: expected {r2} {n2!r} below {r1} {n1!r} in the hierarchy, "
                                f"found it elsewhere")
 
 
-__all__ = ["FEET", "FORE", "HIND", "SPINE_ROLES", "SPINE_REQUIRED", "FORE_ROLES", "HIND_ROLES",
-           "GENERIC_ROLES", "OPTIONAL_LEG_ROLES", "QuadrupedRig", "check_rig", "leg_roles", "generic_role",
-           "anatomical_role", "map_quadruped", "load_role_map", "parse_joint_name", "NameHint",
-           "rest_positions"]
+__all__ = ["FEET", "FORE", "HIND", "SPINE_ROLES", "SPINE_REQUIRED", "LEG_ROLES", "ROLE_NAMES",
+           "OPTIONAL_LEG_ROLES", "QuadrupedRig", "check_rig", "map_quadruped", "load_role_map", "parse_joint_name",
+           "NameHint", "rest_positions"]

@@ -10,8 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 
-from mkmquad.core.vocabulary import (FEET, FOOT_SIDE_LIMB, GENERIC_ROLES, OPTIONAL_LEG_ROLES, SPINE_REQUIRED,
-                                     leg_roles)
+from mkmquad.core.vocabulary import (FEET, FOOT_SIDE_LIMB, LEG_ROLES, OPTIONAL_LEG_ROLES, ROLE_NAMES, ROLE_OF_NAME,
+                                     SPINE_REQUIRED)
 from mkmquad.errors import RigError
 
 
@@ -27,7 +27,8 @@ class QuadrupedRig:
     spine : dict
         ``{role: joint name}`` for ``SPINE_ROLES`` (``tail_tip`` may be absent).
     legs : dict
-        ``{foot: {anatomical role: joint name}}`` for the four feet; ``phalanx`` may be absent.
+        ``{foot: {leg role: joint name}}`` for the four feet, roles of ``LEG_ROLES`` top to
+        bottom; ``phalanx`` may be absent.
     names : tuple of str
         Joint names of the skeleton the rig was mapped on (for index lookups).
     method : str
@@ -52,29 +53,35 @@ class QuadrupedRig:
         return None if name is None else self.names.index(name)
 
     def leg_joint(self, foot: str, role: str) -> int | None:
-        """Index of a leg joint by anatomical or generic role; None when the role is absent."""
-        roles = leg_roles(foot)
-        key = role if role in roles else roles[GENERIC_ROLES.index(role)]
-        name = self.legs[foot].get(key)
+        """Index of a leg joint by role (``LEG_ROLES``); None when the role is absent."""
+        name = self.legs[foot].get(role)
         return None if name is None else self.names.index(name)
 
     def leg_chain(self, foot: str) -> list[int]:
-        """Indices top to bottom: root, mid, wrist, [phalanx], extremity."""
-        return [self.names.index(self.legs[foot][r]) for r in leg_roles(foot) if r in self.legs[foot]]
+        """Indices top to bottom: root, mid, distal, [phalanx], extremity."""
+        return [self.names.index(self.legs[foot][r]) for r in LEG_ROLES if r in self.legs[foot]]
 
     def has_phalanx(self, foot: str) -> bool:
         return "phalanx" in self.legs[foot]
 
     def to_dict(self) -> dict:
-        """``{"spine": {role: name}, "legs": {foot: {role: name}}, "method": ...}`` (CLI JSON).
+        """``{"spine": {role: name}, "legs": {foot: {anatomical role: name}}, "method": ...}`` (CLI JSON).
 
         ``"notes"`` is added when there are any.
         """
-        out = {"spine": dict(self.spine), "legs": {f: dict(self.legs[f]) for f in FEET},
+        legs = {f: {ROLE_NAMES[f][r]: n for r, n in self.legs[f].items()} for f in FEET}
+        out = {"spine": dict(self.spine), "legs": legs,
                "method": self.method}
         if self.notes:
             out["notes"] = list(self.notes)
         return out
+
+    @classmethod
+    def from_dict(cls, doc: dict, names) -> "QuadrupedRig":
+        """The rig of a :meth:`to_dict` document (anatomical role names) on joints ``names``."""
+        legs = {f: {ROLE_OF_NAME[f][k]: n for k, n in doc["legs"][f].items()} for f in FEET}
+        legs = {f: {r: legs[f][r] for r in LEG_ROLES if r in legs[f]} for f in FEET}
+        return cls(dict(doc["spine"]), legs, tuple(names), doc.get("method", "names"), tuple(doc.get("notes", ())))
 
 
 def check_rig(rig: QuadrupedRig) -> None:
@@ -86,10 +93,12 @@ def check_rig(rig: QuadrupedRig) -> None:
     for foot in FEET:
         if foot not in rig.legs:
             raise RigError(f"quadruped rig: expected legs {' '.join(FEET)}, missing {foot}")
-        need = [r for r in leg_roles(foot) if r not in OPTIONAL_LEG_ROLES]
+        need = [r for r in LEG_ROLES if r not in OPTIONAL_LEG_ROLES]
         miss = [r for r in need if r not in rig.legs[foot]]
         if miss:
-            raise RigError(f"quadruped rig: leg {foot}: expected roles {', '.join(need)}, missing {', '.join(miss)}")
+            words = ROLE_NAMES[foot]
+            raise RigError(f"quadruped rig: leg {foot}: expected roles {', '.join(words[r] for r in need)}, "
+                           f"missing {', '.join(words[r] for r in miss)}")
     for name in list(rig.spine.values()) + [n for leg in rig.legs.values() for n in leg.values()]:
         if name not in rig.names:
             raise RigError(f"quadruped rig: expected a joint named {name!r}, the skeleton has none")

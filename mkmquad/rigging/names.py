@@ -48,8 +48,8 @@ _leg_words("clavicle clav collar collarbone scapula scap shoulderblade", "fore",
 _leg_words("shoulder", "fore", {"clav": 1.0, "root": 0.5})
 _leg_words("arm upperarm uparm humerus", "fore", {"root": 1.0})
 _leg_words("forearm lowerarm loarm radius ulna elbow", "fore", {"mid": 1.0})
-_leg_words("hand wrist carpus carpal carpals", "fore", {"wrist": 1.0})
-_leg_words("metacarpal metacarpus metacarpals", "fore", {"wrist": 0.8})
+_leg_words("hand wrist carpus carpal carpals", "fore", {"distal": 1.0})
+_leg_words("metacarpal metacarpus metacarpals", "fore", {"distal": 0.8})
 _leg_words("finger fingers fingerbase knuckle ftoe ftoes index middle ring pinky thumb handindex handmiddle "
            "handring handpinky handthumb", "fore", {"phalanx": 1.0})
 _leg_words("fingertip fingertips", "fore", {"extremity": 1.0})
@@ -58,20 +58,20 @@ _leg_words("hip", "hind", {"root": 0.8, "clav": 0.3})
 _leg_words("pelvis", "hind", {"clav": 1.0})          # Rigify's sided pelvis.L helper
 _leg_words("leg", "hind", {"root": 0.5, "mid": 0.5}, {"mid": 1.0})
 _leg_words("lowerleg loleg calf shin tibia shank crus stifle", "hind", {"mid": 1.0})
-# A horse's fore "knee" is its carpus (wrist); a naive rig may mean the elbow.
-_leg_words("knee", "hind", {"wrist": 1.0, "mid": 0.6}, {"mid": 1.0})
-_leg_words("foot", "hind", {"wrist": 0.6, "phalanx": 0.4}, {"wrist": 1.0})
-_leg_words("ankle hock tarsus tarsal horselink", "hind", {"wrist": 1.0})
+# A horse's fore "knee" is its carpus (distal); a naive rig may mean the elbow (mid).
+_leg_words("knee", "hind", {"distal": 1.0, "mid": 0.6}, {"mid": 1.0})
+_leg_words("foot", "hind", {"distal": 0.6, "phalanx": 0.4}, {"distal": 1.0})
+_leg_words("ankle hock tarsus tarsal horselink", "hind", {"distal": 1.0})
 _leg_words("heel", "hind", {"skip": 1.0})
-_leg_words("metatarsal metatarsus metatarsals", "hind", {"wrist": 0.8})
+_leg_words("metatarsal metatarsus metatarsals", "hind", {"distal": 0.8})
 _leg_words("toe toes toebase ball", "hind", {"phalanx": 1.0})
 _leg_words("toetip toetips", "hind", {"extremity": 1.0})
-_leg_words("cannon", None, {"wrist": 0.8})
+_leg_words("cannon", None, {"distal": 0.8})
 _leg_words("fetlock", None, {"phalanx": 1.0})
 _leg_words("pastern", None, {"phalanx": 0.7})
 _leg_words("digit digits", None, {"phalanx": 1.0})
 _leg_words("hoof hooves claw nail", None, {"extremity": 1.0, "phalanx": 0.3})
-_leg_words("paw", None, {"wrist": 0.5, "phalanx": 0.5})
+_leg_words("paw", None, {"distal": 0.5, "phalanx": 0.5})
 
 _SPINE_TABLE: dict = {}
 
@@ -179,10 +179,10 @@ def _lone_key(words):
 def parse_joint_name(name: str) -> NameHint:
     """Read the side, limb and role a joint name suggests (case- and separator-insensitive).
 
-    Examples: ``LeftForeArm`` -> L, fore, elbow; ``Bip01 L HorseLink`` -> L, hind, ankle;
-    ``thigh.L`` / ``thigh_l`` / ``l_thigh`` -> L, hind, hip; ``front_left_knee`` -> L, fore,
-    wrist (a horse's knee is its carpus); ``toe_l_end`` -> L, hind, extremity; ``Handle``
-    -> nothing.
+    Examples (leg roles of ``LEG_ROLES``): ``LeftForeArm`` -> L, fore, mid (the elbow);
+    ``Bip01 L HorseLink`` -> L, hind, distal (the ankle); ``thigh.L`` / ``thigh_l`` / ``l_thigh``
+    -> L, hind, root (the hip); ``front_left_knee`` -> L, fore, distal (a horse's knee is its
+    carpus); ``toe_l_end`` -> L, hind, extremity; ``Handle`` -> nothing.
     """
     toks = _tokens(name)
     sides, limbs = set(), set()

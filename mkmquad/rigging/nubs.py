@@ -63,7 +63,7 @@ def leaf_evidence(ctx, chain, left):
     left : ndarray (3,)
         The body's left axis (unit, horizontal) in the reference pose.
     """
-    if len(chain) < 5:  # a chain of 4 needs its leaf: root, mid, wrist, extremity
+    if len(chain) < 5:  # a chain of 4 needs its leaf: root, mid, distal, extremity
         return []
     x, y, z = chain[-1], chain[-2], chain[-3]
     if ctx.children[x] and not ctx.hints[x].is_end:
@@ -146,7 +146,7 @@ def horselink_weights(hints, weights):
             break
     if extra is None:
         return out
-    out[extra] = {"wrist": 1.0}
+    out[extra] = {"distal": 1.0}
     for i in range(extra + 1, len(hints)):
         h = hints[i]
         if h.is_end:
@@ -167,7 +167,7 @@ def horselink_by_name(hints, joints):
     if len(calves) < 2 or len(keys) != 1:
         return None
     extra = max(calves, key=lambda j: hints[j].index or 0)
-    out = {extra: {"wrist": 1.0}}
+    out = {extra: {"distal": 1.0}}
     for j in joints:
         h = hints[j]
         if h.is_end:
@@ -189,7 +189,7 @@ def trim_flat_nubs(ctx, legs):
         for f in pair:
             roles = legs[f]
             e = roles.get("extremity")
-            if e is None or not ctx.hints[e].is_end or "wrist" not in roles:
+            if e is None or not ctx.hints[e].is_end or "distal" not in roles:
                 reasons[f] = []
                 continue
             others = [j for j in roles["_joints"] if j != e and not ctx.hints[j].is_end]
@@ -200,8 +200,8 @@ def trim_flat_nubs(ctx, legs):
             d = [float(np.median(_norm(src[:, j] - src[:, e]))) for j in others]
             p = others[int(np.argmin(d))]
             parent[f] = p
-            chain = [roles["root"], roles["mid"], roles["wrist"]]
-            above = roles["wrist"] if p == roles.get("phalanx") or p == roles["wrist"] else roles.get("phalanx", roles["wrist"])
+            chain = [roles["root"], roles["mid"], roles["distal"]]
+            above = roles["distal"] if p == roles.get("phalanx") or p == roles["distal"] else roles.get("phalanx", roles["distal"])
             chain = [roles["root"], roles["mid"], above, p, e] if above != p else chain + [p, e]
             reasons[f] = leaf_evidence(ctx, chain, None) if len(chain) >= 5 else []
         if not any(reasons.values()) or any(f not in parent for f in pair):

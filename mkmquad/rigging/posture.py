@@ -38,7 +38,7 @@ def posture(motion, rig) -> dict:
     if p.shape[0] == 0:
         return {"biped": False, "spine_angle_deg": None, "fore_clearance": None}
     idx = lambda n: motion.skeleton.index(n)  # noqa: E731
-    hips = [idx(rig.legs[f]["hip"]) for f in ("LH", "RH")]
+    hips = [idx(rig.legs[f]["root"]) for f in ("LH", "RH")]
     feet = [idx(rig.legs[f]["extremity"]) for f in ("LH", "RH")]
     fore = [idx(rig.legs[f]["extremity"]) for f in ("LF", "RF")]
     legs = p[:, feet] - p[:, hips]                                   # (F, 2, 3)

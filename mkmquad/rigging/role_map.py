@@ -8,8 +8,8 @@ import os
 import re
 
 
-from mkmquad.core.vocabulary import (FEET, FORE, FORE_ROLES, HIND_ROLES, OPTIONAL_LEG_ROLES,
-                                     OPTIONAL_SPINE_ROLES, SPINE_ROLES, leg_roles)
+from mkmquad.core.vocabulary import (FEET, FORE, HIND, LEG_ROLES, OPTIONAL_LEG_ROLES, OPTIONAL_SPINE_ROLES,
+                                     ROLE_NAMES, ROLE_OF_NAME, SPINE_ROLES)
 from mkmquad.errors import RigError
 
 
@@ -28,8 +28,9 @@ def load_role_map(path) -> dict:
     Returns
     -------
     dict
-        ``{"spine": {role: name}, "legs": {foot: {role: name}}, "source": path,
-        "lines": {"spine.pelvis": line, "legs.LF.wrist": line, ...}}``.  An empty string
+        ``{"spine": {role: name}, "legs": {foot: {leg role: name}}, "source": path,
+        "lines": {"spine.pelvis": line, "legs.LF.distal": line, ...}}``; the file's anatomical
+        names (``wrist``, ``ankle`` ...) are read into the leg roles of ``LEG_ROLES``.  An empty string
         for an optional role (``phalanx``, ``tail_tip``) means "this skeleton has none".
         Joint names are checked against the skeleton by :func:`map_quadruped`.
 
@@ -111,16 +112,18 @@ def load_role_map(path) -> dict:
         if not isinstance(roles, dict):
             fail(f"[legs] {foot}: expected a [legs.{foot}] table, found a {type(roles).__name__}", "legs", foot)
         out["legs"][foot] = {}
-        for role, value in roles.items():
-            if role not in leg_roles(foot):
-                other = HIND_ROLES if foot in FORE else FORE_ROLES
-                hint = (f" ({role!r} is a {'hind' if foot in FORE else 'fore'}-leg role)"
-                        if role in other else "")
-                fail(f"[legs.{foot}] unknown role {role!r}; expected one of {', '.join(leg_roles(foot))}{hint}",
-                     f"legs.{foot}", role)
-            _check_value(value, f"legs.{foot}", role, role in OPTIONAL_LEG_ROLES, fail)
+        words = ROLE_OF_NAME[foot]
+        for name, value in roles.items():
+            if name not in words:
+                other = ROLE_OF_NAME[HIND[0] if foot in FORE else FORE[0]]
+                hint = (f" ({name!r} is a {'hind' if foot in FORE else 'fore'}-leg role)"
+                        if name in other else "")
+                fail(f"[legs.{foot}] unknown role {name!r}; expected one of {', '.join(words)}{hint}",
+                     f"legs.{foot}", name)
+            role = words[name]
+            _check_value(value, f"legs.{foot}", name, role in OPTIONAL_LEG_ROLES, fail)
             out["legs"][foot][role] = value
-            out["lines"][f"legs.{foot}.{role}"] = line_of(f"legs.{foot}", role)
+            out["lines"][f"legs.{foot}.{role}"] = line_of(f"legs.{foot}", name)
     return out
 
 
@@ -158,9 +161,9 @@ def _validate_map(skel, role_map) -> dict:
             raise RigError(f"{src}: role map: unknown leg {foot!r}; expected one of {' '.join(FEET)}")
         legs[foot] = {}
         for role, value in roles.items():
-            if role not in leg_roles(foot):
+            if role not in LEG_ROLES:
                 raise RigError(f"{src}: role map: [legs.{foot}] unknown role {role!r}; "
-                               f"expected one of {', '.join(leg_roles(foot))}")
-            check(f"legs.{foot}", role, value, f"legs.{foot}.{role}")
+                               f"expected one of {', '.join(LEG_ROLES)}")
+            check(f"legs.{foot}", ROLE_NAMES[foot][role], value, f"legs.{foot}.{role}")
             legs[foot][role] = value
     return {"spine": spine, "legs": legs, "source": src}

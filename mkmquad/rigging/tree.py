@@ -151,7 +151,7 @@ class _Ctx:
 def _assign_chain(weights, phalanx_bonus=0.5):
     """Best role assignment along a chain (top -> tip) given each joint's name weights.
 
-    Every monotone assignment root < mid < wrist < [phalanx] < extremity = last joint is
+    Every monotone assignment root < mid < distal < [phalanx] < extremity = last joint is
     scored: a joint given a role its name suggests earns ``2 w - w_max``, joints above the
     root are dropped (clavicle / scapula: cheap, 0.1, free when so named), joints between
     root and extremity left without a role cost 1, and having a phalanx earns
@@ -177,7 +177,7 @@ def _assign_chain(weights, phalanx_bonus=0.5):
         for r1 in range(r0 + 1, n - 2):
             for r2 in range(r1 + 1, n - 1):
                 for r3 in [None] + list(range(r2 + 1, last)):
-                    chosen = {"root": r0, "mid": r1, "wrist": r2, "extremity": last}
+                    chosen = {"root": r0, "mid": r1, "distal": r2, "extremity": last}
                     if r3 is not None:
                         chosen["phalanx"] = r3
                     sc = top + phalanx_bonus * (r3 is not None)

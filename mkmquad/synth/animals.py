@@ -25,11 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mkmquad.core.vocabulary import PATTERNS
-from mkmquad.core.vocabulary import FEET
+from mkmquad.core.vocabulary import FEET, FORE, LEG_ROLES, PATTERNS, ROLE_NAMES
 from mkmquad.errors import ValidationError
-
-FORE = ("LF", "RF")
 
 #: Stance elevations (fore metacarpal, fore phalanges, hind metatarsal, hind phalanges),
 #: stance roll and swing flexion per pattern.  Plantigrade: everything flat (exactly 0) so
@@ -279,7 +276,7 @@ def get_animal(name: str, overrides: dict | None = None, pattern: str | None = N
 #: BVH written from it reads back in the same order).  ``{f}`` is a foot.
 def _keys(phalanx: bool) -> list:
     def leg(f, fore):
-        ks = ([f"{f}.scapula"] if fore else []) + [f"{f}.root", f"{f}.mid", f"{f}.wrist"]
+        ks = ([f"{f}.scapula"] if fore else []) + [f"{f}.root", f"{f}.mid", f"{f}.distal"]
         if phalanx:
             ks.append(f"{f}.phalanx")
         return ks + [f"{f}.extremity"]
@@ -302,14 +299,14 @@ def _parent_key(key: str, keys: list) -> str | None:
 
 _MIXAMO = {"pelvis": "Hips", "spine": "Spine", "bust": "Spine1", "neck": "Neck", "head": "Head",
            "tail": "Tail", "tail1": "Tail1",
-           "fore": {"scapula": "{S}Shoulder", "root": "{S}Arm", "mid": "{S}ForeArm", "wrist": "{S}Hand",
+           "fore": {"scapula": "{S}Shoulder", "root": "{S}Arm", "mid": "{S}ForeArm", "distal": "{S}Hand",
                     "phalanx": "{S}Finger"},
-           "hind": {"root": "{S}UpLeg", "mid": "{S}Leg", "wrist": "{S}Foot", "phalanx": "{S}ToeBase"}}
+           "hind": {"root": "{S}UpLeg", "mid": "{S}Leg", "distal": "{S}Foot", "phalanx": "{S}ToeBase"}}
 _UNREAL = {"pelvis": "pelvis", "spine": "spine_01", "bust": "spine_02", "neck": "neck_01", "head": "head",
            "tail": "tail_01", "tail1": "tail_02",
-           "fore": {"scapula": "clavicle_{s}", "root": "upperarm_{s}", "mid": "lowerarm_{s}", "wrist": "hand_{s}",
+           "fore": {"scapula": "clavicle_{s}", "root": "upperarm_{s}", "mid": "lowerarm_{s}", "distal": "hand_{s}",
                     "phalanx": "finger_01_{s}"},
-           "hind": {"root": "thigh_{s}", "mid": "calf_{s}", "wrist": "foot_{s}", "phalanx": "ball_{s}"}}
+           "hind": {"root": "thigh_{s}", "mid": "calf_{s}", "distal": "foot_{s}", "phalanx": "ball_{s}"}}
 
 SCHEMES = ("mixamo", "unreal", "generic")
 
@@ -349,12 +346,5 @@ def rig_truth(keys, names) -> dict:
     by_key = dict(zip(keys, names))
     spine = {"pelvis": by_key["pelvis"], "bust": by_key["bust"], "neck": by_key["neck"],
              "head": by_key["head"], "tail_tip": by_key["tail_end"]}
-    legs = {}
-    for f in FEET:
-        roles = (("shoulder", "elbow", "wrist") if f in FORE else ("hip", "knee", "ankle"))
-        d = dict(zip(roles, (by_key[f"{f}.root"], by_key[f"{f}.mid"], by_key[f"{f}.wrist"])))
-        if f"{f}.phalanx" in by_key:
-            d["phalanx"] = by_key[f"{f}.phalanx"]
-        d["extremity"] = by_key[f"{f}.extremity"]
-        legs[f] = d
+    legs = {f: {ROLE_NAMES[f][r]: by_key[f"{f}.{r}"] for r in LEG_ROLES if f"{f}.{r}" in by_key} for f in FEET}
     return {"spine": spine, "legs": legs}

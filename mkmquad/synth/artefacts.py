@@ -59,9 +59,7 @@ def foot_joints(motion, rig) -> list:
     of 4 boolean ``(J,)`` masks: what a marker offset or a rolling paw moves."""
     out = []
     for foot in FEET:
-        leg = rig.legs[foot]
-        w = leg.get("wrist", leg.get("ankle"))
-        out.append(_descendants(motion.skeleton.parents, [motion.skeleton.index(w)]))
+        out.append(_descendants(motion.skeleton.parents, [motion.skeleton.index(rig.legs[foot]["distal"])]))
     return out
 
 

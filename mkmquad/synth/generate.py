@@ -33,7 +33,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mkmquad import __version__
-from mkmquad.core.vocabulary import UP
 from mkmquad.core.contact import SupportPhases
 from mkmquad.core.jsonable import json_default
 from mkmquad.core.motion import Motion, UNIT_SCALE
@@ -41,7 +40,7 @@ from mkmquad.core.rotations import check_order
 from mkmquad.core.skeleton import Skeleton
 from mkmquad.errors import ValidationError
 import mkmquad.synth.legs as L
-from mkmquad.core.vocabulary import FEET, FORE
+from mkmquad.core.vocabulary import FEET, FORE, LEG_ROLES, UP
 from mkmquad.synth.animals import AnimalMorphology, get_animal, joint_names, rig_truth, stance_roll_of
 from mkmquad.synth.gaits import GAITS, Gait, events, get_gait, schedule, stride_parameters
 
@@ -58,6 +57,9 @@ AUTO_CROUCH = 0.93
 #: ... but never below this fraction of the relative-stride period (else: too fast).
 MIN_SHORTENING = 0.6
 FORMAT = "mkmquad-synth-expected"
+#: leg role -> its word in the document's ``planted``, ``on_ground`` and ``stance_heights``,
+#: which name the distal joint ``wrist`` on all four legs (docs/synth.md, "Output")
+TRUTH_ROLE_WORDS = {r: "wrist" if r == "distal" else r for r in LEG_ROLES}
 FORMAT_VERSION = 1
 
 
@@ -74,7 +76,7 @@ class SynthResult:
     truth : dict
         The ``.expected.json`` document, without the file-writing fields (units, up ...).
     keys : tuple of str
-        Skeleton key of each joint (``pelvis``, ``LF.wrist`` ...), naming-scheme free.
+        Skeleton key of each joint (``pelvis``, ``LF.distal`` ...), naming-scheme free.
     morphology : AnimalMorphology
     gait : Gait
     noiseless_positions : ndarray, shape (F, J, 3)
@@ -527,9 +529,10 @@ def _clock_offset(g: Gait, per_stride: int) -> float:
 
 
 def _planted_roles(pattern, phalanx):
-    """Generic leg roles on the ground (and still) during stance, by pattern."""
+    """Leg roles on the ground (and still) during stance, by pattern, in the document's words."""
     if pattern == "plantigrade":
-        return ["wrist", "phalanx", "extremity"] if phalanx else ["wrist", "extremity"]
+        roles = ["distal", "phalanx", "extremity"] if phalanx else ["distal", "extremity"]
+        return [TRUTH_ROLE_WORDS[r] for r in roles]
     if pattern == "digitigrade":
         return ["phalanx", "extremity"] if phalanx else ["extremity"]
     return ["extremity"]
@@ -650,17 +653,17 @@ def _leg_pose(m, geo, g, body, st, sch, fi, phalanx):
     wrist = chain[:, -1]
     hint = -st["heading"] if fore else st["heading"]
     mid, _ = L.sphere_intersection(root, wrist, l1, l2, hint)
-    joints = {"root": root, "mid": mid, "wrist": wrist, "extremity": ext}
+    joints = {"root": root, "mid": mid, "distal": wrist, "extremity": ext}
     if phalanx:
         joints["phalanx"] = chain[:, 0]
     if fore:
         joints["scapula"] = st["bust"] + st["rot_b"] @ geo.scap_top[f]
     info = {}
     if c.any():
-        hs = {"extremity": ext[c, 1], "wrist": wrist[c, 1]}
+        hs = {"extremity": ext[c, 1], "distal": wrist[c, 1]}
         if phalanx:
             hs["phalanx"] = chain[c, 0, 1]
-        info = {r: [float(v.min()), float(v.max())] for r, v in hs.items()}
+        info = {TRUTH_ROLE_WORDS[r]: [float(v.min()), float(v.max())] for r, v in hs.items()}
     return joints, info, int(np.count_nonzero(pull))
 
 

@@ -20,10 +20,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from mkmquad.core.motion import Motion
+from mkmquad.core.vocabulary import FEET, LEG_ROLES
 from mkmquad.core.skeleton import Skeleton
 from mkmquad.errors import ValidationError
 
-FEET = ("LF", "RF", "LH", "RH")
 #: directions a nub may point in, in the frame of the toe (x along the toe, y the body's
 #: left, z = x cross y, roughly up for a toe pointing forward)
 NUB_DIRECTIONS = {"along": (1.0, 0.0, 0.0), "side": (0.0, 1.0, 0.0), "up": (0.0, 0.0, 1.0),
@@ -56,8 +56,8 @@ def _labrador_names(side):
     """Synth key part -> name, in the style of the Tencent Labrador rig (b_*, Bip01_*)."""
     s = "Left" if side == "L" else "Right"
     return {"fore": {"scapula": f"b_{s}Clav", "root": f"b_{s}Arm", "mid": f"b_{s}ForeArm",
-                     "wrist": f"b_{s}Hand", "phalanx": f"b_{s}Finger", "extremity": f"Bip01_{side}_Finger0"},
-            "hind": {"root": f"b_{s}LegUpper", "mid": f"b_{s}Leg", "wrist": f"b_{s}Leg1",
+                     "distal": f"b_{s}Hand", "phalanx": f"b_{s}Finger", "extremity": f"Bip01_{side}_Finger0"},
+            "hind": {"root": f"b_{s}LegUpper", "mid": f"b_{s}Leg", "distal": f"b_{s}Leg1",
                      "phalanx": f"b_{s}Ankle", "extremity": f"Bip01_{side}_Toe0"},
             "nub_fore": f"Bip01_{side}_Finger0Nub", "nub_hind": f"Bip01_{side}_Toe0Nub",
             "armor": f"Dog_{s}Armor002", "twist": f"b_{s}ForeArmTwist", "tail": f"Dog_{s}Tail"}
@@ -66,9 +66,9 @@ def _labrador_names(side):
 def _biped_names(side):
     """The same in 3ds Max Biped's own names (``Bip01 L Thigh`` ... HorseLink legs)."""
     p = f"Bip01 {side} "
-    return {"fore": {"scapula": p + "Clavicle", "root": p + "UpperArm", "mid": p + "Forearm", "wrist": p + "Hand",
+    return {"fore": {"scapula": p + "Clavicle", "root": p + "UpperArm", "mid": p + "Forearm", "distal": p + "Hand",
                      "phalanx": p + "Finger0", "extremity": p + "Finger01"},
-            "hind": {"root": p + "Thigh", "mid": p + "Calf", "wrist": p + "HorseLink", "phalanx": p + "Foot",
+            "hind": {"root": p + "Thigh", "mid": p + "Calf", "distal": p + "HorseLink", "phalanx": p + "Foot",
                      "extremity": p + "Toe0"},
             "nub_fore": p + "Finger0Nub", "nub_hind": p + "Toe0Nub", "armor": p + "Armor",
             "twist": p + "ForeTwist", "tail": p + "Tail"}
@@ -201,7 +201,7 @@ def _leg_length(keys, pos) -> float:
     """Mean over the feet of the sum of the four leg segments at frame 0 (metres)."""
     out = []
     for f in FEET:
-        chain = [pos[0, keys.index(f"{f}.{r}")] for r in ("root", "mid", "wrist", "phalanx", "extremity")]
+        chain = [pos[0, keys.index(f"{f}.{r}")] for r in LEG_ROLES]
         out.append(sum(float(np.linalg.norm(a - b)) for a, b in zip(chain, chain[1:])))
     return float(np.mean(out))
 
@@ -226,7 +226,7 @@ def _add_extras(b, keys, pos, left, side_names, spine_names):
     """Armour and twist bones on the fore legs, a second sided tail, a Bip01 root with footsteps."""
     for foot in ("LF", "RF"):
         nm = side_names(foot[0])
-        r, mid, w = (keys.index(f"{foot}.{p}") for p in ("root", "mid", "wrist"))
+        r, mid, w = (keys.index(f"{foot}.{p}") for p in ("root", "mid", "distal"))
         side = 1.0 if foot[0] == "L" else -1.0
         hum = _bone_frame(pos[:, r], pos[:, mid], left)
         length = np.linalg.norm(pos[0, mid] - pos[0, r])

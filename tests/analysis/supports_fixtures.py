@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from mkmquad.core.motion import Motion
-from mkmquad.core.vocabulary import FEET, FORE
+from mkmquad.core.vocabulary import FEET, FORE, LEG_ROLES, ROLE_NAMES
 from mkmquad.rigging import QuadrupedRig
 from mkmquad.core.skeleton import Skeleton
 
@@ -41,9 +41,7 @@ PATTERNS = {
 
 
 def _names(foot, phalanx):
-    roles = ("shoulder", "elbow", "wrist", "phalanx", "extremity") if foot in FORE else \
-        ("hip", "knee", "ankle", "phalanx", "extremity")
-    out = [(r, f"{foot}_{r}") for r in roles if phalanx or r != "phalanx"]
+    out = [(r, f"{foot}_{ROLE_NAMES[foot][r]}") for r in LEG_ROLES if phalanx or r != "phalanx"]
     # The extremity is named as a BVH End Site of its parent, so the BVH writer keeps it
     # where it is (a leaf joint would get an extra End Site hanging off it).
     out[-1] = ("extremity", out[-2][1] + "_end")
@@ -215,9 +213,9 @@ def make_motion(*, gait="trot", pattern="digitigrade", fps=60.0, duration=3.0, l
                          np.full(n, l_ph), np.full(n, l_mc), True)
         root = np.stack([body_x + root_x0, np.full(n, body_y) + sway, np.full(n, z)], -1)
         mid = _knee(root, wr, l1, l2, +1 if not fore else -1)
-        pos[:, idx[rig.legs[foot]["shoulder" if fore else "hip"]]] = root
-        pos[:, idx[rig.legs[foot]["elbow" if fore else "knee"]]] = mid
-        pos[:, idx[rig.legs[foot]["wrist" if fore else "ankle"]]] = wr
+        pos[:, idx[rig.legs[foot]["root"]]] = root
+        pos[:, idx[rig.legs[foot]["mid"]]] = mid
+        pos[:, idx[rig.legs[foot]["distal"]]] = wr
         if has[foot]:
             pos[:, idx[rig.legs[foot]["phalanx"]]] = ph
         pos[:, idx[rig.legs[foot]["extremity"]]] = ext

@@ -58,8 +58,7 @@ def _point_motion(velocity, fps, n=20):
     for i in range(len(names)):
         pos[:, i] = [0.1 * i, 0.5, 0.0]
     for foot in FEET:
-        for r, y in (("extremity", 0.0), ("wrist", 0.05), ("ankle", 0.05), ("shoulder", 0.45),
-                     ("hip", 0.45), ("elbow", 0.25), ("knee", 0.25)):
+        for r, y in (("extremity", 0.0), ("distal", 0.05), ("root", 0.45), ("mid", 0.25)):
             if r in rig.legs[foot]:
                 j = names.index(rig.legs[foot][r])
                 pos[:, j] = np.stack([pos[0, j, 0] + velocity * t, np.full(n, y), np.zeros(n)], -1)
@@ -159,7 +158,7 @@ def _dip_swing(motion, rig, truth, foot="LF", frames=1):
     a, b = swings[0]
     mid = (a + b) // 2
     touched = np.arange(mid - frames // 2, mid - frames // 2 + frames)
-    cols = [rig.names.index(rig.legs[foot][r]) for r in ("wrist", "ankle", "phalanx", "extremity")
+    cols = [rig.names.index(rig.legs[foot][r]) for r in ("distal", "phalanx", "extremity")
             if r in rig.legs[foot]]
     pos = motion.positions.copy()
     ground = S.foot_signals(motion, rig).ground_height
@@ -200,7 +199,7 @@ def _touch_motion(f_in, f_out, fps=24.0, n=21, t=10, u=0.1):
     x -= x[t]
     y = 0.02 * np.abs(x) / u
     pos = motion.positions.copy()
-    for role, dy in (("extremity", 0.0), ("wrist", 0.05)):
+    for role, dy in (("extremity", 0.0), ("distal", 0.05)):
         j = rig.names.index(rig.legs["LF"][role])
         pos[:, j, 0] = pos[0, j, 0] + x
         pos[:, j, 1] = dy + y

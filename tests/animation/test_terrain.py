@@ -8,7 +8,7 @@ import pytest
 from mkmquad.animation.terrain import adapt_to_terrain, decode_on_terrain
 from mkmquad.core.vocabulary import FEET
 from mkmquad.errors import ValidationError
-from mkmquad.normalized.model import LEG_JOINTS
+from mkmquad.core.vocabulary import LEG_ROLES
 
 FPS = 60.0
 GROUND_TOL = 1e-6     # metres (reached: ~1e-16)
@@ -23,7 +23,7 @@ GROUNDS = {
 
 
 def legs(morph, skel):
-    return {f: [skel.index(morph.roles["legs"][f][r]) for r in LEG_JOINTS if r in morph.roles["legs"][f]]
+    return {f: [skel.index(morph.roles["legs"][f][r]) for r in LEG_ROLES if r in morph.roles["legs"][f]]
             for f in FEET}
 
 

@@ -69,7 +69,7 @@ def _perturbed(name, variant, out):
     path = ROOT / "sample_motions" / f"{name}.bvh"
     exp = json.loads((ROOT / "sample_motions" / f"{name}.expected.json").read_text())
     m = load_motion(path)
-    rig = QuadrupedRig(exp["rig"]["spine"], exp["rig"]["legs"], m.names, "map")
+    rig = QuadrupedRig.from_dict(dict(exp["rig"], method="map"), m.names)
     contact = np.zeros((m.n_frames, 4), bool)
     for i, f in enumerate(("LF", "RF", "LH", "RH")):
         for a, b in exp["feet"][f]["phases"]:

@@ -83,13 +83,13 @@ def rig_for(skel: Skeleton) -> QuadrupedRig:
     legs = {}
     for foot, side in zip(FEET, ("Left", "Right", "Left", "Right")):
         if foot in ("LF", "RF"):
-            roles = {"shoulder": f"{side}Arm", "elbow": f"{side}ForeArm", "wrist": f"{side}Hand"}
+            roles = {"root": f"{side}Arm", "mid": f"{side}ForeArm", "distal": f"{side}Hand"}
             if f"{side}Finger" in skel:
                 roles.update(phalanx=f"{side}Finger", extremity=f"{side}Finger_end")
             else:
                 roles["extremity"] = f"{side}Hand_end"
         else:
-            roles = {"hip": f"{side}UpLeg", "knee": f"{side}Leg", "ankle": f"{side}Foot"}
+            roles = {"root": f"{side}UpLeg", "mid": f"{side}Leg", "distal": f"{side}Foot"}
             if f"{side}Toe" in skel:
                 roles.update(phalanx=f"{side}Toe", extremity=f"{side}Toe_end")
             else:

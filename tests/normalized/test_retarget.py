@@ -12,7 +12,7 @@ import pytest
 
 from mkmquad.core.vocabulary import FEET
 from mkmquad.normalized import decode, encode, morphology_from_motion
-from mkmquad.normalized.model import LEG_JOINTS
+from mkmquad.core.vocabulary import LEG_ROLES
 
 LENGTH_TOL = 1e-6   # metres; reached: ~1e-15
 SLIDE_TOL = 1e-3    # metres; reached: 0 (the pinned extremity is the footprint itself)
@@ -23,7 +23,7 @@ def leg_segment_errors(positions, skel, morph):
     out = {}
     for i, foot in enumerate(FEET):
         roles = morph.roles["legs"][foot]
-        chain = [skel.index(roles[r]) for r in LEG_JOINTS if r in roles]
+        chain = [skel.index(roles[r]) for r in LEG_ROLES if r in roles]
         lengths = np.linalg.norm(np.diff(positions[:, chain], axis=1), axis=-1)
         out[foot] = float(np.abs(lengths - morph.segment_lengths[i, :len(chain) - 1]).max())
     return out

@@ -276,7 +276,7 @@ def test_bvh_export_twists_leg_bones_with_their_planes():
         world[:, j] = local[:, j] if p < 0 else world[:, p] @ local[:, j]
     for f in FEET:
         roles = nm.morphology.roles["legs"][f]
-        R, M, W = (dm.joint(roles[r]) for r in ("root", "mid", "wrist"))
+        R, M, W = (dm.joint(roles[r]) for r in ("root", "mid", "distal"))
         n = np.cross(W - R, M - R)
         n /= np.linalg.norm(n, axis=-1, keepdims=True)
         seen = np.einsum("fji,fj->fi", world[:, skel.index(roles["mid"])], n)  # in the bone's frame

@@ -83,7 +83,7 @@ def test_the_tail_leaves_the_pelvis_on_the_midline(clips):
         tip = sk.index(rig.spine["tail_tip"])
         chain = sk.chain(tip)
         base = chain[chain.index(sk.index(rig.spine["pelvis"])) + 1]
-        hips = m.positions[:, [sk.index(rig.legs["LH"]["hip"]), sk.index(rig.legs["RH"]["hip"])]]
+        hips = m.positions[:, [sk.index(rig.legs["LH"]["root"]), sk.index(rig.legs["RH"]["root"])]]
         mid = hips.mean(axis=1)
         across = hips[:, 0] - hips[:, 1]
         width = np.linalg.norm(across, axis=-1)

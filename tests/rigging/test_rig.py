@@ -122,7 +122,7 @@ def load(data_dir, name):
 def assert_rig(rig, expected_spine, expected_legs):
     assert rig.spine == expected_spine
     for foot in FEET:
-        assert rig.legs[foot] == expected_legs[foot], foot
+        assert rig.to_dict()["legs"][foot] == expected_legs[foot], foot
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
@@ -173,8 +173,8 @@ def test_mirrored_animal_swaps_left_and_right(data_dir):
     mirrored = motion.positions * np.array([-1.0, 1.0, 1.0])
     rig = map_quadruped(motion.skeleton, mirrored)
     _, exp_legs, _ = EXPECTED["bones.bvh"]
-    assert rig.legs["LF"] == exp_legs["RF"] and rig.legs["RF"] == exp_legs["LF"]
-    assert rig.legs["LH"] == exp_legs["RH"] and rig.legs["RH"] == exp_legs["LH"]
+    assert rig.to_dict()["legs"]["LF"] == exp_legs["RF"] and rig.to_dict()["legs"]["RF"] == exp_legs["LF"]
+    assert rig.to_dict()["legs"]["LH"] == exp_legs["RH"] and rig.to_dict()["legs"]["RH"] == exp_legs["LH"]
 
 
 def test_walking_frames_use_a_median_pose(data_dir):
@@ -210,8 +210,8 @@ def test_rig_without_phalanx_joints(data_dir):
     motion = load(data_dir, "no_phalanx.bvh")
     rig = map_quadruped(motion.skeleton, motion.positions)
     assert rig.spine == spine("Hips", "Chest", "Neck", "Head")
-    assert rig.legs["LF"] == fore("shoulder.L", "elbow.L", "wrist.L", None, "wrist.L_end")
-    assert rig.legs["RH"] == hind("hip.R", "knee.R", "ankle.R", None, "ankle.R_end")
+    assert rig.to_dict()["legs"]["LF"] == fore("shoulder.L", "elbow.L", "wrist.L", None, "wrist.L_end")
+    assert rig.to_dict()["legs"]["RH"] == hind("hip.R", "knee.R", "ankle.R", None, "ankle.R_end")
     assert not any(rig.has_phalanx(f) for f in FEET)
     assert all(len(rig.leg_chain(f)) == 4 for f in FEET)
 
@@ -225,9 +225,9 @@ def test_four_joints_below_the_branch_mean_no_phalanx(data_dir):
     by_old = dict(zip(motion.names, names))
     for foot in FEET:
         assert not rig.has_phalanx(foot)
-    assert rig.legs["LF"] == {k: by_old[v] for k, v in
+    assert rig.to_dict()["legs"]["LF"] == {k: by_old[v] for k, v in
                               fore("shoulder.L", "elbow.L", "wrist.L", None, "wrist.L_end").items()}
-    assert rig.legs["RH"] == {k: by_old[v] for k, v in hind("hip.R", "knee.R", "ankle.R", None, "ankle.R_end").items()}
+    assert rig.to_dict()["legs"]["RH"] == {k: by_old[v] for k, v in hind("hip.R", "knee.R", "ankle.R", None, "ankle.R_end").items()}
     assert rig.spine["pelvis"] == by_old["Hips"] and rig.spine["bust"] == by_old["Chest"]
     assert rig.spine["head"] == by_old["Head"] and rig.method == "topology"
 
@@ -261,7 +261,7 @@ def test_joint_tracks_map_by_names(data_dir, tmp_path, name):
     rig = map_quadruped(tracks.skeleton, tracks.positions)
     if name == "no_phalanx.bvh":
         expected = map_quadruped(motion.skeleton, motion.positions)
-        exp_spine, exp_legs = expected.spine, expected.legs
+        exp_spine, exp_legs = expected.spine, expected.to_dict()["legs"]
     else:
         exp_spine, exp_legs, _ = EXPECTED[name]
     assert_rig(rig, exp_spine, exp_legs)
@@ -287,27 +287,27 @@ def test_joint_tracks_without_meaningful_names_fail_clearly(data_dir, tmp_path):
     ("LeftForeArm", "L", "fore", "mid"),           # "Forearm" contains "arm": not a shoulder
     ("RightUpLeg", "R", "hind", "root"),
     ("RightLeg", "R", "hind", "mid"),              # "Leg" is in "UpLeg": not the same joint
-    ("mixamorig:LeftHand", "L", "fore", "wrist"),
+    ("mixamorig:LeftHand", "L", "fore", "distal"),
     ("LeftHandSite", "L", "fore", "extremity"),
     ("thigh.L", "L", "hind", "root"),
     ("thigh_L", "L", "hind", "root"),
     ("thigh-L", "L", "hind", "root"),
     ("shin.l", "L", "hind", "mid"),
     ("l_calf", "L", "hind", "mid"),
-    ("R_Foot", "R", "hind", "wrist"),
+    ("R_Foot", "R", "hind", "distal"),
     ("toe_r_end", "R", "hind", "extremity"),
     ("Bip01 L Thigh", "L", "hind", "root"),
     ("Bip01_R_Calf", "R", "hind", "mid"),
-    ("Bip01 L HorseLink", "L", "hind", "wrist"),
+    ("Bip01 L HorseLink", "L", "hind", "distal"),
     ("upper_arm.R", "R", "fore", "root"),
     ("lowerarm_l", "L", "fore", "mid"),
     ("ball_r", "R", "hind", "phalanx"),
     ("front_left_upper_leg", "L", "fore", "root"),
-    ("front_right_knee", "R", "fore", "wrist"),    # a horse's fore knee is its carpus
-    ("hind_right_hock", "R", "hind", "wrist"),
+    ("front_right_knee", "R", "fore", "distal"),    # a horse's fore knee is its carpus
+    ("hind_right_hock", "R", "hind", "distal"),
     ("hind_left_hoof", "L", "hind", "extremity"),
     ("FrontLeftFetlock", "L", "fore", "phalanx"),
-    ("lefthand", "L", "fore", "wrist"),
+    ("lefthand", "L", "fore", "distal"),
 ])
 def test_leg_names(name, side, limb, role):
     h = parse_joint_name(name)
@@ -352,9 +352,9 @@ def test_toml_overrides_some_roles(data_dir, tmp_path):
     rig = map_quadruped(motion.skeleton, motion.positions, load_role_map(path))
     exp_spine, exp_legs, _ = EXPECTED["ai4a_dog.bvh"]
     assert rig.spine == {**exp_spine, "bust": "Spine"}
-    assert rig.legs["LH"] == hind("LeftUpLeg", "LeftLeg", "LeftFoot", None, "LeftToeBase")
+    assert rig.to_dict()["legs"]["LH"] == hind("LeftUpLeg", "LeftLeg", "LeftFoot", None, "LeftToeBase")
     for foot in ("LF", "RF", "RH"):
-        assert rig.legs[foot] == exp_legs[foot]
+        assert rig.to_dict()["legs"][foot] == exp_legs[foot]
     assert rig.method == "map+names"
 
 
@@ -367,14 +367,14 @@ def test_toml_full_map_wins_over_the_pose(data_dir, tmp_path):
     for foot in FEET:
         text += f"[legs.{foot}]\n" + "".join(f'{r} = "{n}"\n' for r, n in legs[swap[foot]].items())
     rig = map_quadruped(motion.skeleton, motion.positions, load_role_map(write(tmp_path, text)))
-    assert all(rig.legs[f] == legs[swap[f]] for f in FEET)
+    assert all(rig.to_dict()["legs"][f] == legs[swap[f]] for f in FEET)
     # The map says nothing of the tail: found automatically.
     assert rig.spine["tail_tip"] == "Bone.003" and rig.method == "map+topology"
     # An empty optional role means "none": then everything comes from the map.
     text = text.replace('head = "Bone.018"\n', 'head = "Bone.018"\ntail_tip = ""\n')
     rig = map_quadruped(motion.skeleton, motion.positions, load_role_map(write(tmp_path, text, "full.toml")))
     assert "tail_tip" not in rig.spine and rig.method == "map"
-    assert all(rig.legs[f] == legs[swap[f]] for f in FEET)
+    assert all(rig.to_dict()["legs"][f] == legs[swap[f]] for f in FEET)
 
 
 def test_toml_partial_leg_carries_its_chain(data_dir, tmp_path):
@@ -384,7 +384,7 @@ def test_toml_partial_leg_carries_its_chain(data_dir, tmp_path):
     _, legs, _ = EXPECTED["bones.bvh"]
     path = write(tmp_path, f'[legs.LF]\nshoulder = "{legs["RF"]["shoulder"]}"\n')
     rig = map_quadruped(motion.skeleton, motion.positions, load_role_map(path))
-    assert rig.legs["LF"] == legs["RF"] and rig.legs["RF"] == legs["LF"]
+    assert rig.to_dict()["legs"]["LF"] == legs["RF"] and rig.to_dict()["legs"]["RF"] == legs["LF"]
     assert rig.method == "map+topology"
 
 
@@ -527,7 +527,7 @@ def test_synthetic_gaits_map_to_their_truth(animal, gait, names, phalanx):
     rig = map_quadruped(res.motion.skeleton, res.motion.positions)
     truth = res.truth["rig"]
     assert rig.spine == truth["spine"]
-    assert {f: rig.legs[f] for f in FEET} == truth["legs"]
+    assert {f: rig.to_dict()["legs"][f] for f in FEET} == truth["legs"]
     if names != "generic":
         flat = map_quadruped(Skeleton.flat(res.motion.names), res.motion.positions)
-        assert flat.spine == truth["spine"] and flat.legs == truth["legs"]
+        assert flat.spine == truth["spine"] and flat.to_dict()["legs"] == truth["legs"]

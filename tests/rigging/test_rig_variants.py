@@ -149,5 +149,5 @@ def test_tracks_of_a_biped_style_rig_encode(synth, style):
     t = as_tracks(v.motion)
     rig = map_quadruped(t.skeleton, t.positions)
     assert rig.spine["bust"] != rig.spine["neck"]
-    assert rig.legs == {f: v.rig["legs"][f] for f in FEET}
+    assert rig.to_dict()["legs"] == {f: v.rig["legs"][f] for f in FEET}
     encode(t, rig, supports_for(t, r.contact))

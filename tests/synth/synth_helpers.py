@@ -31,12 +31,11 @@ class Sample:
         return self.motion.positions[:, self.motion.skeleton.index(name)]
 
     def leg(self, foot, role):
-        """Positions (F, 3) of a leg role (anatomical or generic), None when absent."""
-        roles = self.exp["rig"]["legs"][foot]
-        generic = {"root": 0, "mid": 1, "wrist": 2}
-        if role in generic:
-            role = list(roles)[generic[role]]
-        return self.joint(roles[role]) if role in roles else None
+        """Positions (F, 3) of a leg role (``LEG_ROLES``), None when absent."""
+        from mkmquad.core.vocabulary import ROLE_NAMES
+        roles = self.exp["rig"]["legs"][foot]  # the JSON document's anatomical names
+        name = ROLE_NAMES[foot][role]
+        return self.joint(roles[name]) if name in roles else None
 
     def contact(self):
         """Expected support mask (F, 4) from the JSON phases."""

@@ -30,7 +30,7 @@ def test_contact_offsets_move_each_foot_by_its_offset(trot):
         d = m.positions[:, j] - res.motion.positions[:, j]
         assert np.allclose(d[:, 1], off[k]) and np.allclose(d[:, [0, 2]], 0.0)
     # the shoulders and hips do not move
-    j = m.skeleton.index(rig.legs["LF"]["shoulder"])
+    j = m.skeleton.index(rig.legs["LF"]["root"])
     assert np.allclose(m.positions[:, j], res.motion.positions[:, j])
     _, drawn = A.contact_offsets(res.motion, rig, seed=5)
     assert np.all(np.abs(drawn) <= A.CONTACT_OFFSET)

@@ -18,7 +18,9 @@ from mkmquad.errors import ValidationError
 from mkmquad.formats import load_motion
 from mkmquad.synth import ANIMALS, GAIT_NAMES, synthesize, write_synth
 from mkmquad.synth.animals import get_animal, joint_names
-from mkmquad.synth.generate import expected_path
+from mkmquad.synth.generate import TRUTH_ROLE_WORDS, expected_path
+
+ROLE_OF_WORD = {w: r for r, w in TRUTH_ROLE_WORDS.items()}
 
 PATTERNS = {"horse": "unguligrade", "dog": "digitigrade", "cat": "digitigrade", "fox": "digitigrade",
             "bear": "plantigrade"}
@@ -38,7 +40,7 @@ def test_every_gait_is_exact_in_memory(animal, phalanx):
         for fi, foot in enumerate(FEET):
             c = r.contact[:, fi]
             for role in r.truth["planted"]:
-                j = r.index(f"{foot}.{role}")
+                j = r.index(f"{foot}.{ROLE_OF_WORD[role]}")
                 for a, b in phases_from_mask(c):
                     assert np.array_equal(p[a:b, j], np.broadcast_to(p[a, j], p[a:b, j].shape)), (gait, foot, role)
                     assert np.all(p[a:b, j, 1] == 0.0)

@@ -23,7 +23,7 @@ def test_every_sample_maps_to_its_true_roles(name):
     truth = s.exp["rig"]
     assert rig.spine == truth["spine"], (name, rig.method)
     for foot in H.FEET:
-        assert rig.legs[foot] == truth["legs"][foot], (name, foot, rig.method)
+        assert rig.to_dict()["legs"][foot] == truth["legs"][foot], (name, foot, rig.method)
 
 
 @pytest.mark.parametrize("name", H.SAMPLE_NAMES)

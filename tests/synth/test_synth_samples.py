@@ -21,7 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from mkmquad.synth.generate import TRUTH_ROLE_WORDS
 from tests.synth import synth_helpers as H
+
+ROLE_OF_WORD = {w: r for r, w in TRUTH_ROLE_WORDS.items()}
 
 FEET = H.FEET
 body_forward = H.body_forward
@@ -87,7 +90,7 @@ def test_extremities_planted_during_the_expected_phases(sample):
     worst = 0.0
     for foot in FEET:
         for role in s.exp["planted"]:
-            p = s.leg(foot, role)
+            p = s.leg(foot, ROLE_OF_WORD[role])
             for a, b in _phases(s, foot):
                 seg = p[a:b]
                 worst = max(worst, float(np.abs(seg - seg[0]).max()))
@@ -185,7 +188,7 @@ def test_pattern_posture_in_stance(sample):
         pha = morph["fore_phalanges" if fore else "hind_phalanges"]
         leg_len = sum(morph[k] for k in (("fore_humerus", "fore_radius") if fore else ("hind_femur", "hind_tibia"))) + meta + pha
         ext = s.leg(foot, "extremity")[c, 1]
-        wrist = s.leg(foot, "wrist")[c, 1]
+        wrist = s.leg(foot, "distal")[c, 1]
         ph = s.leg(foot, "phalanx")
         ph = None if ph is None else ph[c, 1]
         assert np.abs(ext).max() <= tol
@@ -202,7 +205,7 @@ def test_pattern_posture_in_stance(sample):
             if ph is not None:
                 assert ph.min() >= 0.25 * pha, (foot, ph.min())
         # the extremity is the lowest joint of the leg in stance
-        for role in ("root", "mid", "wrist", "phalanx"):
+        for role in ("root", "mid", "distal", "phalanx"):
             p = s.leg(foot, role)
             if p is not None:
                 assert np.all(p[c, 1] >= ext - tol), (foot, role)
@@ -243,7 +246,7 @@ def test_elbows_back_knees_forward_hocks_back(sample):
     s = sample
     fwd = body_forward(s)
     for foot in FEET:
-        root, mid, wrist = s.leg(foot, "root"), s.leg(foot, "mid"), s.leg(foot, "wrist")
+        root, mid, wrist = s.leg(foot, "root"), s.leg(foot, "mid"), s.leg(foot, "distal")
         side = _side(root, mid, wrist, fwd)
         if foot in ("LF", "RF"):
             assert side.max() < 0, f"{foot}: elbow in front of the shoulder-wrist line ({side.max():.3g} m)"
