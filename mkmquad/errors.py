@@ -15,10 +15,6 @@ from __future__ import annotations
 
 import warnings
 
-#: parameter -> how the command line spells it, for warnings (plain text, no fields) that
-#: suggest an option; errors carry ``option`` and the CLI spells it (commands.result.OPTIONS)
-OPTION_NAMES = {"height": "--height", "speed": "--speed", "units": "--units", "up": "--up"}
-
 #: the kinds of error
 KINDS = ("format", "invalid", "rig", "version", "missing_dependency", "io")
 
@@ -109,9 +105,10 @@ class FormatError(MkmquadError):
 
     kind = "format"
 
-    def __init__(self, path, message, *, line=None, frame=None, expected=None, found=None, hint=None):
+    def __init__(self, path, message, *, line=None, frame=None, expected=None, found=None, option=None,
+                 hint=None):
         super().__init__(message, path=path if path is not None else "<input>", line=line, frame=frame,
-                         expected=expected, found=found, hint=hint)
+                         expected=expected, found=found, option=option, hint=hint)
 
 
 class ValidationError(MkmquadError):
@@ -130,6 +127,24 @@ class S4DVersionError(MkmquadError):
     """An S4D file of an unknown format or version (``kind="version"``)."""
 
     kind = "version"
+
+
+class Notice(str):
+    """A warning of a result (``Motion.warnings``, ``LocomotionPattern.warnings`` ...).
+
+    The text states facts; ``hint`` names what would help, as :class:`MkmquadError`'s does
+    (``"up"``: check the up axis), and a front end phrases it (the CLI: ``commands.result``).
+    """
+
+    hint = None
+
+    def __new__(cls, text, hint=None):
+        self = super().__new__(cls, text)
+        self.hint = hint
+        return self
+
+    def __reduce__(self):  # batch workers send results between processes
+        return (Notice, (str(self), self.hint))
 
 
 class MkmquadWarning(UserWarning):

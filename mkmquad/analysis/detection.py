@@ -72,7 +72,7 @@ def parse_levels(value):
         out = []
     if len(out) != 4 or not all(abs(x) < float("inf") for x in out):
         raise ValidationError("contact levels: expected four numbers LF,RF,LH,RH (metres)",
-                              expected="LF,RF,LH,RH", found=str(value), option="--contact-levels")
+                              expected="LF,RF,LH,RH", found=str(value), option="contact_levels")
     return out
 
 

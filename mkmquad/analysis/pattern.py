@@ -28,7 +28,7 @@ import numpy as np
 from mkmquad.core.contact import SupportPhases
 from mkmquad.rigging import QuadrupedRig, check_rig
 from mkmquad.core.vocabulary import FEET, PATTERNS
-from mkmquad.errors import RigError, ValidationError
+from mkmquad.errors import Notice, RigError, ValidationError
 
 #: a joint is "under h" when it is below h in at least this fraction of support frames
 ON_GROUND_FRACTION = 0.5
@@ -213,8 +213,8 @@ def classify_pattern(motion, rig: QuadrupedRig, supports: SupportPhases, *, over
     warnings = ()
     if confidence < CONFIDENT:
         votes = ", ".join(f"{k} {v}" for k, v in anat["votes"].items() if v)
-        warnings = (f"locomotion pattern {value} is uncertain (confidence {confidence:.2f}; votes {votes}): "
-                    "give --pattern to impose one",)
+        warnings = (Notice(f"locomotion pattern {value} is uncertain (confidence {confidence:.2f}; votes {votes})",
+                           hint="pattern"),)
     if override is not None:
         return LocomotionPattern(override, False, evidence, confidence, warnings)
     return LocomotionPattern(value, True, evidence, confidence, warnings)

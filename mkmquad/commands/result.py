@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from mkmquad.errors import MkmquadError
+from mkmquad.errors import MkmquadError, Notice
 
-#: hint keys a library error may carry (``exc.hint``) -> the words the CLI adds; the library
-#: states facts, only this table names command-line options
+#: hint keys a library error or warning may carry (``exc.hint``, ``Notice.hint``) -> the words
+#: the CLI adds after "; "; the library states facts, only these tables name command-line options
 HINTS = {
     "fps": "pass --fps",
     "role_map": "give a role map with --map",
@@ -19,6 +19,10 @@ HINTS = {
     "slower_or_period": "lower --speed (or give --stride-period)",
     "more_frames_per_stride": "raise --fps or --stride-period",
     "slower": "lower --speed",
+    "joints": "pass --joints",
+    "pattern": "give --pattern to impose one",
+    "up": "check it and pass --up if it is wrong",
+    "units": "check it and pass --units if it is wrong",
 }
 
 #: library parameter (``exc.option``) -> how the error line names its option
@@ -30,7 +34,16 @@ OPTIONS = {
     "overrides": "--set {message}",
     "units": "--units: {message}",
     "up": "--up: {message}",
+    "joints": "--joints: {message}",
+    "contact_levels": "--contact-levels: {message}",
 }
+
+
+def phrase(warning) -> str:
+    """A warning line as the CLI prints it: the library's facts and, for a
+    :class:`~mkmquad.errors.Notice` with a ``hint``, what to do (``HINTS``)."""
+    hint = HINTS.get(getattr(warning, "hint", None))
+    return f"{warning}; {hint}" if hint else str(warning)
 
 
 @dataclass
@@ -57,6 +70,12 @@ class CommandResult:
     warnings: list = field(default_factory=list)
     messages: list = field(default_factory=list)
 
+    def __post_init__(self):
+        # the one place where warnings get their CLI wording, on stderr and in the document
+        self.warnings = [phrase(w) for w in self.warnings]
+        if isinstance(self.document, dict) and isinstance(self.document.get("warnings"), list):
+            self.document["warnings"] = [phrase(w) for w in self.document["warnings"]]
+
 
 def error_line(exc: BaseException) -> str:
     """The line the CLI prints on stderr for ``exc`` (without the newline).
@@ -67,10 +86,7 @@ def error_line(exc: BaseException) -> str:
     and ``mkmquad: internal error: ...`` for anything else (a bug).
     """
     if isinstance(exc, MkmquadError):
-        text = exc.text(OPTIONS)
-        hint = HINTS.get(getattr(exc, "hint", None))
-        if hint:
-            text = f"{text}; {hint}"
+        text = phrase(Notice(exc.text(OPTIONS), getattr(exc, "hint", None)))
         src = getattr(exc, "input", None)
         # errors about arrays or a rig know no file: name the input they came from
         if src and exc.path is None and exc.kind in ("invalid", "rig") and src not in text:

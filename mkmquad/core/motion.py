@@ -14,7 +14,7 @@ import numpy as np
 from mkmquad.core.geometry import sample_frames
 from mkmquad.core.kinematics import forward_kinematics
 from mkmquad.core.skeleton import Skeleton
-from mkmquad.errors import OPTION_NAMES, ValidationError
+from mkmquad.errors import Notice, ValidationError
 
 #: highest frame rate accepted: beyond it, speeds (differences times fps) of ordinary
 #: positions overflow long before any capture needs it
@@ -261,9 +261,8 @@ def build_motion(raw: RawMotion, units: str | None = None, up: str | None = None
     for key, what, value in (("up_evidence", "up axis", up), ("units_evidence", "units", units)):
         ev = evidence.get(key)
         if ev is not None and ev.get("close"):
-            option = OPTION_NAMES["up" if key == "up_evidence" else "units"]
-            warnings.append(f"{raw.path}: the {what} guess {value!r} was close ({guess.summary(key, ev)}); "
-                            f"check it and pass {option} if it is wrong")
+            warnings.append(Notice(f"{raw.path}: the {what} guess {value!r} was close ({guess.summary(key, ev)})",
+                                   hint="up" if key == "up_evidence" else "units"))
     c = world_from_source(up) * UNIT_SCALE[units]
     r = world_from_source(up)
     offsets = np.asarray(raw.offsets, dtype=np.float64) @ c.T

@@ -169,13 +169,14 @@ def _read_text(path, joints, fps):
     else:
         if not joints:
             raise FormatError(path, "no header row and no joint names", line=first + 1,
-                              expected="a header <joint>.x,<joint>.y,<joint>.z or --joints", found=_short(lines[first]))
+                              expected="a header <joint>.x,<joint>.y,<joint>.z or joint names",
+                              found=_short(lines[first]), hint="joints")
         names = list(joints)
         n_found = len(head)
         if n_found == 3 * len(names) + 1:
             time_col = "frame"
         elif n_found != 3 * len(names):
-            raise FormatError(path, "column count does not match --joints", line=first + 1,
+            raise FormatError(path, "column count does not match the joint names", line=first + 1, option="joints",
                               expected=f"{3 * len(names)} columns ({len(names)} joints x 3)",
                               found=f"{n_found}")
         order = np.arange(3 * len(names))

@@ -367,7 +367,7 @@ def morphology_from_motion(motion, rig, analysis: Analysis | None = None) -> Mor
                     f"spine: expected {p} -> {c} to be a segment of positive length, found "
                     + (f"both roles on joint {roles['spine'][c]!r}" if same
                        else f"joints {roles['spine'][p]!r} and {roles['spine'][c]!r} at the same place")
-                    + f"; give a role map (--map) with another {c} joint")
+                    + f" (another {c} joint is needed)", hint="role_map")
     mapped, choices, placed = _choose_placements(motion, roles, an, spine)
     skel, order = _decoded_skeleton(motion, roles, an, mapped, choices)
     if not motion.skeleton.is_flat:

@@ -62,7 +62,7 @@ def test_headerless_with_joints_and_frame_column(tmp_path):
     raw = read_raw(p, joints=NAMES, fps=24)
     assert raw.fps == 24 and raw.names == NAMES
     np.testing.assert_array_equal(raw.positions, POS)
-    with pytest.raises(FormatError, match="does not match --joints"):
+    with pytest.raises(FormatError, match="does not match the joint names"):
         read_raw(p, joints=NAMES[:2], fps=24)
 
 
