@@ -12,12 +12,12 @@ and is vectorized over frames and, with a leading axis, over animals.  See
 ``docs/animation.md``.
 """
 
-from mkmquad.animation.blend import PARTS, blend, blend_motions, blend_weights, phi
+from mkmquad.animation.blend import BODY_PARTS, blend, blend_motions, blend_weights, phi
 from mkmquad.animation.terrain import TerrainResult, adapt_to_terrain, decode_on_terrain
 from mkmquad.animation.timewarp import TimeWarp, resample_phase, smooth_ramp, stretch_motion, stretch_phase
 from mkmquad.animation.transition import (Transition, automaton_from_gait, automaton_from_timing, from_report,
                                           transition)
 
-__all__ = ["PARTS", "blend", "blend_motions", "blend_weights", "phi", "TerrainResult", "adapt_to_terrain",
+__all__ = ["BODY_PARTS", "blend", "blend_motions", "blend_weights", "phi", "TerrainResult", "adapt_to_terrain",
            "decode_on_terrain", "TimeWarp", "resample_phase", "smooth_ramp", "stretch_motion", "stretch_phase",
            "Transition", "automaton_from_gait", "automaton_from_timing", "from_report", "transition"]

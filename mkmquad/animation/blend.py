@@ -37,8 +37,6 @@ from mkmquad.normalized.model import BODY_PARTS, PLACEMENT_TRACK, TRACK_KINDS, T
 EPS = 0.01
 #: how each kind of parameter is averaged (see :func:`blend`)
 KINDS = TRACK_KINDS
-#: body parts of :func:`blend_motions`, in the order of its priority arrays
-PARTS = BODY_PARTS
 
 
 def phi(p1, p2, delta_p: float, eps: float = EPS) -> np.ndarray:
@@ -184,26 +182,26 @@ def blend(params, priorities, delta_p: float, eps: float = EPS, kind: str = "vec
 # --------------------------------------------------------------------------- motions
 
 def _priority_array(priorities, n_frames: int, n_actions: int) -> np.ndarray:
-    """``(F, n_actions, len(PARTS))`` from an array or a ``{part: (F, n_actions)}`` dict."""
+    """``(F, n_actions, len(BODY_PARTS))`` from an array or a ``{part: (F, n_actions)}`` dict."""
     if isinstance(priorities, dict):
-        bad = [k for k in priorities if k not in PARTS]
+        bad = [k for k in priorities if k not in BODY_PARTS]
         if bad:
-            raise ValidationError(f"priorities: unknown part {bad[0]!r} (expected {', '.join(PARTS)})")
-        missing = [k for k in PARTS if k not in priorities]
+            raise ValidationError(f"priorities: unknown part {bad[0]!r} (expected {', '.join(BODY_PARTS)})")
+        missing = [k for k in BODY_PARTS if k not in priorities]
         if missing:
             raise ValidationError(f"priorities: missing part {missing[0]!r}")
-        cols = [np.broadcast_to(np.asarray(priorities[k], dtype=np.float64), (n_frames, n_actions)) for k in PARTS]
+        cols = [np.broadcast_to(np.asarray(priorities[k], dtype=np.float64), (n_frames, n_actions)) for k in BODY_PARTS]
         return np.stack(cols, axis=-1)
     p = np.asarray(priorities, dtype=np.float64)
     try:
-        return np.broadcast_to(p, (n_frames, n_actions, len(PARTS)))
+        return np.broadcast_to(p, (n_frames, n_actions, len(BODY_PARTS)))
     except ValueError:
-        raise ValidationError(f"priorities: expected shape ({n_frames}, {n_actions}, {len(PARTS)}), "
+        raise ValidationError(f"priorities: expected shape ({n_frames}, {n_actions}, {len(BODY_PARTS)}), "
                               f"got {p.shape}") from None
 
 
 def _anchor_part(key: str) -> str:
-    """The part of PARTS a placement anchor (``"spine/bust"``, ``"LF/mid"``) belongs to."""
+    """The part of BODY_PARTS a placement anchor (``"spine/bust"``, ``"LF/mid"``) belongs to."""
     part, role = key.split("/")
     if part != "spine":
         return part
@@ -217,8 +215,8 @@ def blend_motions(motions, priorities, delta_p: float, eps: float = EPS):
     ----------
     motions : sequence of NormalizedMotion
         The actions, already synchronized (section 4.1): same number of frames and fps.
-    priorities : array_like (F, n_actions, len(PARTS)) or dict
-        Priority of each action on each part of :data:`PARTS` per frame; a dict maps a
+    priorities : array_like (F, n_actions, len(BODY_PARTS)) or dict
+        Priority of each action on each part of :data:`BODY_PARTS` per frame; a dict maps a
         part to ``(F, n_actions)`` (or anything broadcasting to it).
     delta_p, eps : float
         See :func:`phi`.
@@ -243,7 +241,7 @@ def blend_motions(motions, priorities, delta_p: float, eps: float = EPS):
             raise ValidationError(f"blend: motion {k} has {m.n_frames} frames at {m.fps:g} fps, expected "
                                   f"{n} at {fps:g} (synchronize the actions first)")
     p = _priority_array(priorities, n, len(motions))
-    part_index = {name: i for i, name in enumerate(PARTS)}
+    part_index = {name: i for i, name in enumerate(BODY_PARTS)}
     out = {}
     for name, track in TRACKS.items():
         x = np.stack([getattr(m, name) for m in motions], axis=1)  # (F, A, ...)
@@ -273,5 +271,5 @@ def blend_motions(motions, priorities, delta_p: float, eps: float = EPS):
     sup = SupportPhases(chosen, fps, first.supports.ground_height, dict(first.supports.thresholds))
     md = dict(first.metadata)
     md["blend"] = {"delta_p": float(delta_p), "eps": float(eps), "n_actions": len(motions),
-                   "mean_weights": {part: [float(v) for v in w[..., i].mean(axis=0)] for i, part in enumerate(PARTS)}}
+                   "mean_weights": {part: [float(v) for v in w[..., i].mean(axis=0)] for i, part in enumerate(BODY_PARTS)}}
     return replace(first, supports=sup, metadata=md, **out)

@@ -38,7 +38,7 @@ import numpy as np
 
 from mkmquad.animation.blend import blend_weights
 from mkmquad.animation.ground import FlatGround
-from mkmquad.animation.library import PARTS, RATE_RANGE, MotionLibrary
+from mkmquad.animation.library import JOINT_PARTS, RATE_RANGE, MotionLibrary
 from mkmquad.animation.terrain import _rotation
 from mkmquad.core.geometry import norm, place, unit
 from mkmquad.errors import ValidationError
@@ -65,7 +65,7 @@ class LayerSpec:
     end : float or None
         Seconds; default: ``start`` + the clip's duration (its last frame is held).
     priority : dict
-        Part (``PARTS``) -> a number or ``[(time, value), ...]`` keys (linear between).
+        Part (``JOINT_PARTS``) -> a number or ``[(time, value), ...]`` keys (linear between).
     """
 
     clip: str
@@ -349,7 +349,7 @@ class Herd:
     target : ndarray (A, 4, 3)
         Extremity targets of the last step (after terrain).
     weights : ndarray (A, 1 + L, P)
-        Φ blend weights of the last step: locomotion then each layer, per part ``PARTS``.
+        Φ blend weights of the last step: locomotion then each layer, per part ``JOINT_PARTS``.
     time : float
     """
 
@@ -390,7 +390,7 @@ class Herd:
         self._init_layers(lib, specs)
         self.leg_length = np.array([lib.templates[t].morphology.leg_length for t in tidx]) * self.scale
         self.l_parts = np.flatnonzero(self.l_valid.any(axis=(0, 1))) if self.n_layers else np.zeros(0, np.int64)
-        self.loco_priority = np.array([[float(s.priority.get(p, LOCOMOTION_PRIORITY)) for p in PARTS] for s in specs])
+        self.loco_priority = np.array([[float(s.priority.get(p, LOCOMOTION_PRIORITY)) for p in JOINT_PARTS] for s in specs])
         self._init_state(specs)
 
     def _init_plans(self, lib):
@@ -441,7 +441,7 @@ class Herd:
         self.l_action = np.full((A, L), -1, dtype=np.int64)
         self.l_start = np.zeros((A, L))
         self.l_end = np.zeros((A, L))
-        self.l_valid = np.zeros((A, L, len(PARTS)), dtype=bool)
+        self.l_valid = np.zeros((A, L, len(JOINT_PARTS)), dtype=bool)
         prio_keys = []
         for a, s in enumerate(specs):
             for l in range(L):
@@ -453,7 +453,7 @@ class Herd:
                     self.l_start[a, l] = ly.start
                     dur = lib.actions[ai].period
                     self.l_end[a, l] = ly.end if ly.end is not None else ly.start + dur
-                for p, part in enumerate(PARTS):
+                for p, part in enumerate(JOINT_PARTS):
                     keys_p = [(0.0, 0.0)]
                     if l < len(s.layers) and part in s.layers[l].priority:
                         v = s.layers[l].priority[part]
@@ -465,8 +465,8 @@ class Herd:
             K = max(len(k) for row in prio_keys for k in row)
             flat = [k for row in prio_keys for k in row]
             pt, pv = _keys_table(flat, K)
-            self.l_ptimes = pt.reshape(A, L, len(PARTS), -1)
-            self.l_pvals = pv.reshape(A, L, len(PARTS), -1)
+            self.l_ptimes = pt.reshape(A, L, len(JOINT_PARTS), -1)
+            self.l_pvals = pv.reshape(A, L, len(JOINT_PARTS), -1)
             parts = np.flatnonzero(self.l_valid.any(axis=(0, 1)))
             self.l_ptimes_p = np.ascontiguousarray(self.l_ptimes[:, :, parts])
             self.l_pvals_p = np.ascontiguousarray(self.l_pvals[:, :, parts])
@@ -493,7 +493,7 @@ class Herd:
         self.lift_y = np.zeros((A, 4))
         self.target = np.zeros((A, 4, 3))
         self.clearance = np.zeros((A, 4))
-        self.weights = np.zeros((A, 1 + L, len(PARTS)))
+        self.weights = np.zeros((A, 1 + L, len(JOINT_PARTS)))
         self.lowering = np.zeros((A, 2))
         self.unreachable = np.zeros((A, 4), dtype=bool)
         self.started = False
@@ -844,7 +844,7 @@ class Herd:
         active = (act >= 0) & (t >= self.l_start[idx]) & (t < self.l_end[idx])
         # Φ on the parts some layer gives a priority to; the others are the locomotion's alone
         parts = self.l_parts
-        P = len(PARTS)
+        P = len(JOINT_PARTS)
         w = np.zeros((n, 1 + L, P))
         w[:, 0] = 1.0
         if parts.size:
@@ -859,7 +859,7 @@ class Herd:
         if not use.size:
             return X, reach, sub, normals
         part = g.tpl.part
-        body = part < PARTS.index("LF")
+        body = part < JOINT_PARTS.index("LF")
         touched = (w[use][:, 1:][:, :, part] > 0).any(axis=(0, 1)) & body
         # joints below a touched joint follow it (chained from it)
         moved = touched.copy()

@@ -44,8 +44,10 @@ from mkmquad.core.vocabulary import FEET, LEG_ROLES, UP
 from mkmquad.errors import ValidationError
 from mkmquad.normalized.model import role_key
 
-#: body parts of the runtime's priority blending (docs/method.md 4.4), in array order
-PARTS = ("root", "spine", "neck", "head", "tail") + FEET
+#: the part each joint of a template belongs to: the keys of a scene's priorities and the
+#: columns of the runtime's priority blending (docs/method.md 4.4), in array order.  Not the
+#: track parts of a normalized motion (``normalized.model.BODY_PARTS``, no neck)
+JOINT_PARTS = ("root", "spine", "neck", "head", "tail") + FEET
 #: a clip plays at ``rate`` times its own cadence for speeds ``rate * natural speed``, rate in this range
 RATE_RANGE = (0.5, 2.0)
 #: plan timing: one steady cycle of the first gait before the ramp, two of the second after
@@ -128,7 +130,7 @@ class Template:
         Joint index of root mid distal phalanx extremity per leg; the phalanx column is -1
         where the leg has none.
     part : ndarray of int (J,)
-        Index into ``PARTS`` of every joint.
+        Index into ``JOINT_PARTS`` of every joint.
     front : ndarray of bool (J,)
         Joints that turn with the bust about the pelvis (terrain).
     levels : list of ndarray
@@ -228,7 +230,7 @@ def make_template(key: str, morph) -> Template:
                 legs[i, r] = index[k]
     pelvis, bust = index["spine/pelvis"], index["spine/bust"]
     neck, head = index.get("spine/neck", bust), index.get("spine/head", bust)
-    part = np.full(J, PARTS.index("root"), dtype=np.int64)
+    part = np.full(J, JOINT_PARTS.index("root"), dtype=np.int64)
     front = np.zeros(J, dtype=bool)
     chain_bust = skel.chain(bust)
     first = chain_bust[chain_bust.index(pelvis) + 1] if pelvis in chain_bust and bust != pelvis else bust
@@ -241,17 +243,17 @@ def make_template(key: str, morph) -> Template:
             front[j] = True
         leg = [i for i in range(4) if j in leg_sets[i]]
         if leg:
-            part[j] = PARTS.index(FEET[leg[0]])
+            part[j] = JOINT_PARTS.index(FEET[leg[0]])
         elif head in chain and j != neck:
-            part[j] = PARTS.index("head")
+            part[j] = JOINT_PARTS.index("head")
         elif neck in chain and neck != bust:
-            part[j] = PARTS.index("neck")
+            part[j] = JOINT_PARTS.index("neck")
         elif bust in chain or (first in chain):
-            part[j] = PARTS.index("spine")
+            part[j] = JOINT_PARTS.index("spine")
         elif j in (legs[2, 0], legs[3, 0]):
-            part[j] = PARTS.index("root")
+            part[j] = JOINT_PARTS.index("root")
         else:
-            part[j] = PARTS.index("tail")
+            part[j] = JOINT_PARTS.index("tail")
     depth = np.zeros(J, dtype=np.int64)
     for j in range(J):
         depth[j] = len(skel.chain(j)) - 1

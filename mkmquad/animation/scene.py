@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mkmquad.animation.library import PARTS
+from mkmquad.animation.library import JOINT_PARTS
 from mkmquad.errors import FormatError, MkmquadError
 
 TOP_KEYS = {"fps", "duration", "library", "terrain", "animal", "herd", "blend"}
@@ -286,7 +286,7 @@ def _animal(path, base, i, an, ctx) -> dict:
     if any(v < 0 for _, v in speed):
         _fail(path, f"{w}.speed", "speeds >= 0 m/s", repr([v for _, v in speed if v < 0][0]))
     prio = an.get("priority", {})
-    _keys(path, f"{w}.priority", prio, set(PARTS))
+    _keys(path, f"{w}.priority", prio, set(JOINT_PARTS))
     prio = {p: _number(path, f"{w}.priority.{p}", v) for p, v in prio.items()}
     phase = _number(path, f"{w}.phase", an.get("phase", 0.0))
     layers = _layers(path, base, w, an.get("layer", []), ctx)
@@ -321,7 +321,7 @@ def _layers(path, base, w, lay, ctx) -> list:
         start = _number(path, f"{lw}.start", ly.get("start", 0.0))
         end = _number(path, f"{lw}.end", ly["end"]) if "end" in ly else None
         pr = ly.get("priority", {})
-        _keys(path, f"{lw}.priority", pr, set(PARTS))
+        _keys(path, f"{lw}.priority", pr, set(JOINT_PARTS))
         pri = {p: (_number(path, f"{lw}.priority.{p}", v) if not isinstance(v, list)
                    else _keys_list(path, f"{lw}.priority.{p}", v)) for p, v in pr.items()}
         layers.append(LayerSpec(action_names[f], start, end, pri))

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from mkmquad.animation.blend import PARTS, blend, blend_motions, blend_weights, phi
+from mkmquad.animation.blend import BODY_PARTS, blend, blend_motions, blend_weights, phi
 from mkmquad.core.rotations import quat_from_matrix
 from mkmquad.errors import ValidationError
 
@@ -176,7 +176,7 @@ def test_blend_motions(encoded_gait):
     turn = _turned_head(nm, 60.0)
     F = nm.n_frames
     ramp = np.linspace(0.0, 3.0, F)
-    pr = {p: np.broadcast_to([2.0, 0.0], (F, 2)) for p in PARTS}
+    pr = {p: np.broadcast_to([2.0, 0.0], (F, 2)) for p in BODY_PARTS}
     pr["head"] = np.stack([np.full(F, 1.0), ramp], axis=1)
     out = blend_motions([nm, turn], pr, DP)
     # legs, root, spine: locomotion exactly

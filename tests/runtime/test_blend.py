@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from mkmquad.animation.library import PARTS
+from mkmquad.animation.library import JOINT_PARTS
 
 from .conftest import run_herd
 
@@ -44,7 +44,7 @@ def runs(clips_dir):
     from mkmquad.animation.library import MotionLibrary
     lib = MotionLibrary.from_files([f"{clips_dir}/dog_walk.s4d"], actions=[f"{clips_dir}/look_left.s4d"])
     morph = lib.clips[0].nm.morphology
-    prio = {p: 2.0 for p in PARTS}
+    prio = {p: 2.0 for p in JOINT_PARTS}
     prio["head"] = 1.0
     turn = LayerSpec("look_left", T0, END, {"head": [(T0, 0.0), (T1, 3.0)]})
     spec = dict(name="rex", template="dog", morphology=morph, speed=[(0.0, 0.8)], priority=prio)
@@ -56,7 +56,7 @@ def runs(clips_dir):
 def test_phi_weights_frame_by_frame(runs):
     herd, rec, _ = runs
     w = rec["weights"][:, 0]                         # (F, 2 actions, parts)
-    head, legs = PARTS.index("head"), [PARTS.index(f) for f in ("LF", "RF", "LH", "RH")]
+    head, legs = JOINT_PARTS.index("head"), [JOINT_PARTS.index(f) for f in ("LF", "RF", "LH", "RH")]
     n_band = 0
     for f in range(w.shape[0]):
         t = f / 60.0
@@ -78,7 +78,7 @@ def test_the_head_follows_the_weights(runs):
     # the head's own joint hangs from the neck; its tip (the head's child) turns with it
     head = int(np.flatnonzero(g.parents == g.tpl.index["spine/head"])[0])
     pelvis = g.tpl.index["spine/pelvis"]
-    w = rec["weights"][:, 0, 1, PARTS.index("head")]
+    w = rec["weights"][:, 0, 1, JOINT_PARTS.index("head")]
     d = np.linalg.norm(rec["pos"][:, 0, head] - ref["pos"][:, 0, head], axis=-1)
     off = w == 0
     assert d[off].max() <= 1e-12                     # untouched where the turn weighs nothing
