@@ -19,19 +19,14 @@ from tests.conftest import ROOT
 PACKAGE = ROOT / "mkmquad"
 MAX_LINES = 80
 
-#: module path -> functions allowed over MAX_LINES for now: modules other helpers own at the
-#: moment (analysis/supports.py, analysis/stance.py, normalized/decode.py,
-#: normalized/morphology.py, rigging/*, batch/*, animation herd/library/scene,
-#: render preview/sources) and the rest still to split.  Remove an entry when it is split.
+#: module path -> functions allowed over MAX_LINES for now (analysis/ and normalized/decode.py,
+#: still to split).  Remove an entry when it is split.
 LONG_ALLOWED = {
     "mkmquad/analysis/anatomy.py": {"classify_anatomy"},
     "mkmquad/analysis/pattern.py": {"classify_pattern"},
     "mkmquad/analysis/stance.py": {"_liftoff_trim", "belt_velocity", "detect"},
     "mkmquad/analysis/supports.py": {"detect_flat", "isolated_supports"},
-    "mkmquad/batch/runner.py": {"run_batch"},
     "mkmquad/normalized/decode.py": {"constrain"},
-    "mkmquad/rigging/role_map.py": {"load_role_map"},
-    "mkmquad/rigging/spine.py": {"_spine_hierarchy"},
 }
 
 

@@ -86,58 +86,76 @@ def run_batch(command, arguments, outdir, *, options=None, to=None, jobs=None, s
     os.makedirs(outdir, exist_ok=True)
     inputs = plan_inputs(command, arguments, outdir)
     outputs = plan_outputs(inputs, outdir, suffix)
-    recorded = dict(options)
-    if len(WRITES[command]) > 1:
-        recorded["to"] = suffix
+    recorded = dict(options, **({"to": suffix} if len(WRITES[command]) > 1 else {}))
     path = os.path.join(outdir, manifest.MANIFEST)
-    epoch = os.environ.get("SOURCE_DATE_EPOCH", "0")
-    fn = job_function or run_job
-
     base = {item.path: {"input": item.path, "sha256": manifest.sha256(item.path), "command": command,
                         "options": recorded} for item in inputs}
-    done_before = {}
-    if resume:
-        for rec in manifest.read(path):
-            if rec.get("status") in ("ok", "skipped") and all(os.path.exists(o) for o in rec.get("outputs") or []):
-                done_before[manifest.resume_key(rec)] = rec
+    done_before = _finished_before(path) if resume else {}
+    _prepare_outputs(outputs)
+    with manifest.Writer(path, append=resume) as writer:
+        tally = _Tally(writer, len(inputs), on_record)
+        todo = _skip_finished(inputs, outputs, base, done_before, tally.record)
+        # Largest first: the long inputs start early and the short ones fill the gaps at the end.
+        todo.sort(key=lambda io: (-io[0].size, io[0].path))
+        try:
+            if todo:
+                epoch = os.environ.get("SOURCE_DATE_EPOCH", "0")
+                _execute(todo, command, options, epoch, job_function or run_job, jobs, scheduler, timeout, base,
+                         tally.record)
+        finally:
+            manifest.write_table(os.path.join(outdir, manifest.TABLE), manifest.read(path))
+    counts = tally.counts
+    return {"inputs": len(inputs), "ok": counts["ok"], "failed": counts["error"], "skipped": counts["skipped"],
+            "manifest": path, "table": os.path.join(outdir, manifest.TABLE), "outdir": outdir,
+            "frames": tally.frames, "seconds": round(time.perf_counter() - t0, 3)}
+
+
+def _finished_before(path) -> dict:
+    """Resume key -> line of the existing manifest for inputs done (ok or skipped) whose
+    outputs are all still there."""
+    return {manifest.resume_key(rec): rec for rec in manifest.read(path)
+            if rec.get("status") in ("ok", "skipped") and all(os.path.exists(o) for o in rec.get("outputs") or [])}
+
+
+def _prepare_outputs(outputs):
+    """The output folders exist and no temporary file of a killed run is left beside them."""
     for out in outputs:
         if out is not None:
             os.makedirs(os.path.dirname(out) or ".", exist_ok=True)
     _remove_stale_temporaries([o for o in outputs if o is not None])
 
-    counts = collections.Counter()
-    frames = 0
-    total = len(inputs)
 
-    with manifest.Writer(path, append=resume) as writer:
-        def record(rec):
-            nonlocal frames
-            writer.write(rec)
-            counts[rec["status"]] += 1
-            if rec["status"] == "ok":
-                frames += (rec.get("summary") or {}).get("frames") or 0
-            if on_record is not None:
-                on_record(rec, sum(counts.values()), total)
+class _Tally:
+    """Manifest lines as inputs finish: written, counted by status (frames of the ok ones),
+    reported to ``on_record(record, done, total)``."""
 
-        todo = []
-        for item, out in zip(inputs, outputs):
-            old = done_before.get(manifest.resume_key(base[item.path]))
-            if (old is not None and base[item.path]["sha256"] is not None
-                    and old.get("outputs") == ([out] if out else [])):
-                record({**base[item.path], "status": "skipped", "error": None, "outputs": old.get("outputs"),
-                        "summary": old.get("summary"), "warnings": old.get("warnings"), "seconds": 0.0})
-            else:
-                todo.append((item, out))
-        # Largest first: the long inputs start early and the short ones fill the gaps at the end.
-        todo.sort(key=lambda io: (-io[0].size, io[0].path))
-        try:
-            if todo:
-                _execute(todo, command, options, epoch, fn, jobs, scheduler, timeout, base, record)
-        finally:
-            manifest.write_table(os.path.join(outdir, manifest.TABLE), manifest.read(path))
-    return {"inputs": total, "ok": counts["ok"], "failed": counts["error"], "skipped": counts["skipped"],
-            "manifest": path, "table": os.path.join(outdir, manifest.TABLE), "outdir": outdir,
-            "frames": frames, "seconds": round(time.perf_counter() - t0, 3)}
+    def __init__(self, writer, total, on_record):
+        self.writer, self.total, self.on_record = writer, total, on_record
+        self.counts = collections.Counter()
+        self.frames = 0
+
+    def record(self, rec):
+        self.writer.write(rec)
+        self.counts[rec["status"]] += 1
+        if rec["status"] == "ok":
+            self.frames += (rec.get("summary") or {}).get("frames") or 0
+        if self.on_record is not None:
+            self.on_record(rec, sum(self.counts.values()), self.total)
+
+
+def _skip_finished(inputs, outputs, base, done_before, record) -> list:
+    """Record the inputs a resumed run finished before as ``skipped``; the others to do,
+    as ``(input, output)`` pairs."""
+    todo = []
+    for item, out in zip(inputs, outputs):
+        old = done_before.get(manifest.resume_key(base[item.path]))
+        if (old is not None and base[item.path]["sha256"] is not None
+                and old.get("outputs") == ([out] if out else [])):
+            record({**base[item.path], "status": "skipped", "error": None, "outputs": old.get("outputs"),
+                    "summary": old.get("summary"), "warnings": old.get("warnings"), "seconds": 0.0})
+        else:
+            todo.append((item, out))
+    return todo
 
 
 def _execute(todo, command, options, epoch, fn, jobs, scheduler, timeout, base, record):

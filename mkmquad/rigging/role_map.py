@@ -40,11 +40,37 @@ def load_role_map(path) -> dict:
         Unreadable file, bad TOML (with the line), unknown section or role, a value that
         is not a string.  Every message starts with ``<file>[:<line>]:``.
     """
+    src = os.fspath(path)
+    doc, text = _read_toml(src)
+    f = _MapFile(src, text.splitlines())
+    out = {"spine": {}, "legs": {}, "source": src, "lines": {}}
+    for sec in doc:
+        if sec not in ("spine", "legs"):
+            f.fail(f"unknown section [{sec}]; expected [spine] and [legs.LF] [legs.RF] [legs.LH] [legs.RH]",
+                   sec)
+    spine = doc.get("spine", {})
+    if not isinstance(spine, dict):
+        f.fail(f"expected a [spine] table, found a {type(spine).__name__}")
+    for role, value in spine.items():
+        if role not in SPINE_ROLES:
+            f.fail(f"[spine] unknown role {role!r}; expected one of {', '.join(SPINE_ROLES)}", "spine", role)
+        f.check_value(value, "spine", role, role in OPTIONAL_SPINE_ROLES)
+        out["spine"][role] = value
+        out["lines"][f"spine.{role}"] = f.line_of("spine", role)
+    legs = doc.get("legs", {})
+    if not isinstance(legs, dict):
+        f.fail(f"expected [legs.LF] ... tables, found legs = {legs!r}")
+    for foot, roles in legs.items():
+        out["legs"][foot] = _read_leg(f, foot, roles, out["lines"])
+    return out
+
+
+def _read_toml(src):
+    """``(document, text)`` of a TOML file, or a RigError naming the file (and line)."""
     try:
         import tomllib
     except ModuleNotFoundError:  # Python 3.10
         import tomli as tomllib
-    src = os.fspath(path)
     try:
         with open(src, "rb") as fh:
             raw = fh.read()
@@ -56,83 +82,66 @@ def load_role_map(path) -> dict:
         line = raw[: exc.start].count(b"\n") + 1
         raise RigError(f"{src}:{line}: role map: expected UTF-8 text, found undecodable bytes") from None
     try:
-        doc = tomllib.loads(text)
+        return tomllib.loads(text), text
     except tomllib.TOMLDecodeError as exc:
         m = _TOML_LINE_RE.search(str(exc))
         where = f"{src}:{m.group(1)}" if m else src
         raise RigError(f"{where}: role map: expected TOML, found a syntax error: {exc}") from None
-    lines = text.splitlines()
 
-    def line_of(section, key=None):
+
+class _MapFile:
+    """A role map's lines, to name the line of a section or key in an error."""
+
+    def __init__(self, src, lines):
+        self.src, self.lines = src, lines
+
+    def line_of(self, section, key=None):
         # tomllib gives no positions for valid documents: find the header / key by text.
         head = re.compile(r"^\s*\[\s*" + r"\s*\.\s*".join(re.escape(s) for s in section.split(".")) + r"\s*\]")
-        start = None
-        for i, ln in enumerate(lines):
-            if head.match(ln):
-                start = i
-                if key is None:
-                    return i + 1
-                break
+        start = next((i for i, ln in enumerate(self.lines) if head.match(ln)), None)
         if key is None:
-            return None
+            return None if start is None else start + 1
         kre = re.compile(r"^\s*[\"']?" + re.escape(key) + r"[\"']?\s*=")
-        rng = range(start + 1, len(lines)) if start is not None else range(len(lines))
-        for i in rng:
-            if start is not None and lines[i].lstrip().startswith("["):
+        for i in range(start + 1 if start is not None else 0, len(self.lines)):
+            if start is not None and self.lines[i].lstrip().startswith("["):
                 break
-            if kre.match(lines[i]):
+            if kre.match(self.lines[i]):
                 return i + 1
         return None
 
-    def fail(msg, section=None, key=None):
-        ln = line_of(section, key) if section else None
-        raise RigError(f"{src}{':' + str(ln) if ln else ''}: role map: {msg}")
+    def fail(self, msg, section=None, key=None):
+        ln = self.line_of(section, key) if section else None
+        raise RigError(f"{self.src}{':' + str(ln) if ln else ''}: role map: {msg}")
 
-    out = {"spine": {}, "legs": {}, "source": src, "lines": {}}
-    for sec in doc:
-        if sec not in ("spine", "legs"):
-            fail(f"unknown section [{sec}]; expected [spine] and [legs.LF] [legs.RF] [legs.LH] [legs.RH]",
-                 sec)
-    spine = doc.get("spine", {})
-    if not isinstance(spine, dict):
-        fail(f"expected a [spine] table, found a {type(spine).__name__}", None)
-    for role, value in spine.items():
-        if role not in SPINE_ROLES:
-            fail(f"[spine] unknown role {role!r}; expected one of {', '.join(SPINE_ROLES)}", "spine", role)
-        _check_value(value, "spine", role, role in OPTIONAL_SPINE_ROLES, fail)
-        out["spine"][role] = value
-        out["lines"][f"spine.{role}"] = line_of("spine", role)
-    legs = doc.get("legs", {})
-    if not isinstance(legs, dict):
-        fail(f"expected [legs.LF] ... tables, found legs = {legs!r}", None)
-    for foot, roles in legs.items():
-        if foot not in FEET:
-            fail(f"unknown section [legs.{foot}]; expected one of {', '.join('legs.' + f for f in FEET)}",
-                 f"legs.{foot}")
-        if not isinstance(roles, dict):
-            fail(f"[legs] {foot}: expected a [legs.{foot}] table, found a {type(roles).__name__}", "legs", foot)
-        out["legs"][foot] = {}
-        words = ROLE_OF_NAME[foot]
-        for name, value in roles.items():
-            if name not in words:
-                other = ROLE_OF_NAME[HIND[0] if foot in FORE else FORE[0]]
-                hint = (f" ({name!r} is a {'hind' if foot in FORE else 'fore'}-leg role)"
-                        if name in other else "")
-                fail(f"[legs.{foot}] unknown role {name!r}; expected one of {', '.join(words)}{hint}",
-                     f"legs.{foot}", name)
-            role = words[name]
-            _check_value(value, f"legs.{foot}", name, role in OPTIONAL_LEG_ROLES, fail)
-            out["legs"][foot][role] = value
-            out["lines"][f"legs.{foot}.{role}"] = line_of(f"legs.{foot}", name)
+    def check_value(self, value, section, role, optional):
+        if not isinstance(value, str):
+            self.fail(f"[{section}] {role}: expected a joint name (a string), found {value!r}", section, role)
+        if not value and not optional:
+            self.fail(f"[{section}] {role}: expected a joint name, found an empty string "
+                      f"(only optional roles may be empty)", section, role)
+
+
+def _read_leg(f, foot, roles, lines) -> dict:
+    """One ``[legs.FOOT]`` table: anatomical names -> ``{leg role: joint name}``."""
+    if foot not in FEET:
+        f.fail(f"unknown section [legs.{foot}]; expected one of {', '.join('legs.' + g for g in FEET)}",
+               f"legs.{foot}")
+    if not isinstance(roles, dict):
+        f.fail(f"[legs] {foot}: expected a [legs.{foot}] table, found a {type(roles).__name__}", "legs", foot)
+    out = {}
+    words = ROLE_OF_NAME[foot]
+    for name, value in roles.items():
+        if name not in words:
+            other = ROLE_OF_NAME[HIND[0] if foot in FORE else FORE[0]]
+            hint = (f" ({name!r} is a {'hind' if foot in FORE else 'fore'}-leg role)"
+                    if name in other else "")
+            f.fail(f"[legs.{foot}] unknown role {name!r}; expected one of {', '.join(words)}{hint}",
+                   f"legs.{foot}", name)
+        role = words[name]
+        f.check_value(value, f"legs.{foot}", name, role in OPTIONAL_LEG_ROLES)
+        out[role] = value
+        lines[f"legs.{foot}.{role}"] = f.line_of(f"legs.{foot}", name)
     return out
-
-
-def _check_value(value, section, role, optional, fail):
-    if not isinstance(value, str):
-        fail(f"[{section}] {role}: expected a joint name (a string), found {value!r}", section, role)
-    if not value and not optional:
-        fail(f"[{section}] {role}: expected a joint name, found an empty string "
-             f"(only optional roles may be empty)", section, role)
 
 
 def _validate_map(skel, role_map) -> dict:

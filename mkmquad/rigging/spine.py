@@ -14,93 +14,123 @@ from mkmquad.rigging.tree import _descend, _horizontal
 
 def _spine_hierarchy(ctx, legs):
     """pelvis, bust, neck, head, tail_tip from the legs' branch points and the names."""
-    hind_lca = ctx.lca(legs["LH"].top, legs["RH"].top)
+    pelvis, bust = _pelvis_and_bust(ctx, legs)
+    spine_path = set(ctx.path(pelvis, bust))
+    leg_set = set()
+    for lg in legs.values():
+        leg_set |= lg.joints(ctx)
+    forward = _forward(ctx, legs, pelvis, bust)
+    head_root, path = _head_chain(ctx, bust, pelvis, spine_path, leg_set, forward)
+    head = _head(ctx, path)
+    neck = _neck(ctx, path, head, bust)
+    if neck == bust:
+        neck, bust = _bust_below_the_neck(ctx, bust, pelvis)
+    spine = {"pelvis": ctx.names[pelvis], "bust": ctx.names[bust], "neck": ctx.names[neck],
+             "head": ctx.names[head]}
+    tip = _tail_tip(ctx, pelvis, spine_path | leg_set | set(ctx.subtree(head_root)), forward)
+    if tip is not None:
+        spine["tail_tip"] = ctx.names[tip]
+    return spine
+
+
+def _named_in(ctx, j, kinds):
+    """How many joints below ``j`` (itself included) have a spine name of ``kinds``."""
+    return sum(1 for k in ctx.subtree(j) if ctx.hints[k].spine in kinds and not ctx.ignored[k])
+
+
+def _pelvis_and_bust(ctx, legs):
+    """The branch points of the hind and the fore legs (a pelvis-named joint just above wins)."""
+    pelvis = ctx.lca(legs["LH"].top, legs["RH"].top)
     bust = ctx.lca(legs["LF"].top, legs["RF"].top)
-    pelvis = hind_lca
     if ctx.hints[pelvis].spine != "pelvis":
         # 3ds Max Biped hangs the thighs from "Bip01 Spine", a hair above "Bip01 Pelvis":
         # a pelvis-named joint just above the branch point is the pelvis.
         for a in ctx.ancestors(pelvis)[1:3]:
             if ctx.hints[a].spine == "pelvis" and np.linalg.norm(ctx.ref[a] - ctx.ref[pelvis]) <= 0.1 * ctx.size \
                     and not ctx.is_ancestor(bust, a):
-                pelvis = a
-                break
-    spine_path = set(ctx.path(pelvis, bust))
-    leg_set = set()
-    for lg in legs.values():
-        leg_set |= lg.joints(ctx)
+                return a, bust
+    return pelvis, bust
+
+
+def _forward(ctx, legs, pelvis, bust):
+    """Horizontal unit vector pelvis -> bust, else hind legs -> fore legs, else +Z."""
     forward = unit_or_none(_horizontal(ctx.ref[bust] - ctx.ref[pelvis]))
     if forward is None:
         forward = unit_or_none(_horizontal(np.mean([ctx.ref[legs[f].top] for f in FORE], axis=0)
                                     - np.mean([ctx.ref[legs[f].top] for f in HIND], axis=0)))
-    if forward is None:
-        forward = np.array([0.0, 0.0, 1.0])
+    return forward if forward is not None else np.array([0.0, 0.0, 1.0])
 
-    def named_in(j, kinds):
-        return sum(1 for k in ctx.subtree(j) if ctx.hints[k].spine in kinds and not ctx.ignored[k])
 
-    # ---- head side: what leaves the bust neither towards the pelvis nor down a leg.
+def _head_chain(ctx, bust, pelvis, spine_path, leg_set, forward):
+    """What leaves the bust neither towards the pelvis nor down a leg: its first joint and
+    the path from it to the head end (zero-length joints removed)."""
     cands = [c for c in ctx.children[bust] if c not in spine_path and c not in leg_set and not ctx.ignored[c]]
     if bust == pelvis:
         cands = [c for c in cands if float((ctx.ref[c] - ctx.ref[bust]) @ forward) >= 0
-                 or named_in(c, ("head", "neck", "headpart"))]
+                 or _named_in(ctx, c, ("head", "neck", "headpart"))]
     if not cands:
         raise RigError(f"expected a neck and head beyond the bust {ctx.names[bust]!r} (where the fore legs hang), "
                        f"found no other chain there")
-    head_root = max(cands, key=lambda c: (named_in(c, ("head", "neck")) > 0, named_in(c, ("headpart",)) > 0,
-                                          -named_in(c, ("tail",)), ctx.reach(c)))
-    head_leaf = _descend(ctx, head_root, lambda c: (named_in(c, ("head",)) > 0, named_in(c, ("neck",)) > 0,
-                                                     len(ctx.subtree(c))))
+    head_root = max(cands, key=lambda c: (_named_in(ctx, c, ("head", "neck")) > 0,
+                                          _named_in(ctx, c, ("headpart",)) > 0,
+                                          -_named_in(ctx, c, ("tail",)), ctx.reach(c)))
+    head_leaf = _descend(ctx, head_root, lambda c: (_named_in(ctx, c, ("head",)) > 0,
+                                                     _named_in(ctx, c, ("neck",)) > 0, len(ctx.subtree(c))))
     path = ctx.ancestors(head_leaf)
     path = ctx.nonzero(path[: path.index(head_root) + 1][::-1])
-    if not path:
-        path = [head_root]
-    necks = [j for j in path if ctx.hints[j].spine == "neck" and not ctx.hints[j].is_end]
+    return head_root, path or [head_root]
+
+
+def _head(ctx, path):
+    """The head-named joint of the head chain, else the first joint where the head branches
+    (jaw, ears ...), else the last joint that is not a tip."""
     heads = [j for j in path if ctx.hints[j].spine == "head" and not ctx.hints[j].is_end]
     if heads:
-        head = heads[0]
-    else:
-        # The first joint after the neck where the head branches (jaw, ears ...), else the
-        # last joint that is not a tip.
-        head = None
-        for j in path[1:]:
-            if len([c for c in ctx.children[j] if not ctx.zero[c] and not ctx.ignored[c]]) >= 2:
-                head = j
-                break
-        if head is None:
-            inner = [j for j in path if ctx.children[j] and any(not ctx.zero[c] for c in ctx.children[j])]
-            head = inner[-1] if inner else path[0]
+        return heads[0]
+    for j in path[1:]:
+        if len([c for c in ctx.children[j] if not ctx.zero[c] and not ctx.ignored[c]]) >= 2:
+            return j
+    inner = [j for j in path if ctx.children[j] and any(not ctx.zero[c] for c in ctx.children[j])]
+    return inner[-1] if inner else path[0]
+
+
+def _neck(ctx, path, head, bust):
+    """The neck-named joint of the head chain, else its first joint, else the bust itself."""
+    necks = [j for j in path if ctx.hints[j].spine == "neck" and not ctx.hints[j].is_end]
     if necks and necks[0] != head:
-        neck = necks[0]
-    elif ctx.hints[bust].spine == "neck" or path[0] == head:
-        neck = bust
-    else:
-        neck = path[0]
-    if neck == bust:
-        # The fore legs hang from the base of the neck (3ds Max Biped hangs its clavicles
-        # from "Bip01 Neck"; the head from it directly): the bust is one joint down the
-        # back, so that bust -> neck is a real segment of the spine.
-        back = ctx.nonzero(ctx.path(bust, pelvis))[1:-1]
-        if not back:
-            raise RigError(f"the fore legs and the head hang from the same joint {ctx.names[bust]!r}, with no "
-                           f"joint between it and the pelvis {ctx.names[pelvis]!r}: expected a neck segment "
-                           f"between bust and head", hint="role_map")
-        neck, bust = bust, back[0]
-        ctx.notes.append(f"bust = {ctx.names[bust]} (one joint below {ctx.names[neck]}, which carries both the "
-                         f"fore legs and the head)")
-    spine = {"pelvis": ctx.names[pelvis], "bust": ctx.names[bust], "neck": ctx.names[neck],
-             "head": ctx.names[head]}
-    # ---- tail: what leaves the pelvis away from the bust and the legs.
-    head_side = set(ctx.subtree(head_root))
-    tails = [c for c in ctx.children[pelvis] if c not in spine_path and c not in leg_set and c not in head_side
-             and not ctx.ignored[c]]
-    named_tails = [c for c in tails if named_in(c, ("tail",))]
+        return necks[0]
+    if ctx.hints[bust].spine == "neck" or path[0] == head:
+        return bust
+    return path[0]
+
+
+def _bust_below_the_neck(ctx, bust, pelvis):
+    """``(neck, bust)`` when the fore legs hang from the base of the neck.
+
+    3ds Max Biped hangs its clavicles from "Bip01 Neck" and the head from it directly: the
+    bust is one joint down the back, so that bust -> neck is a real segment of the spine.
+    """
+    back = ctx.nonzero(ctx.path(bust, pelvis))[1:-1]
+    if not back:
+        raise RigError(f"the fore legs and the head hang from the same joint {ctx.names[bust]!r}, with no "
+                       f"joint between it and the pelvis {ctx.names[pelvis]!r}: expected a neck segment "
+                       f"between bust and head", hint="role_map")
+    ctx.notes.append(f"bust = {ctx.names[back[0]]} (one joint below {ctx.names[bust]}, which carries both the "
+                     f"fore legs and the head)")
+    return bust, back[0]
+
+
+def _tail_tip(ctx, pelvis, taken, forward):
+    """The tip of what leaves the pelvis away from the bust, the legs and the head side
+    (``taken``): a tail-named chain on the midline, else the longest unnamed chain of two
+    segments or more going backwards; None when there is none."""
+    tails = [c for c in ctx.children[pelvis] if c not in taken and not ctx.ignored[c]]
+    named_tails = [c for c in tails if _named_in(ctx, c, ("tail",))]
     tip = None
     if named_tails:
         # A tail runs on the midline: a sided "tail" chain (Dog_LeftTail001) is a helper.
         root = max(named_tails, key=lambda c: (ctx.hints[c].side is None, ctx.reach(c)))
-        leaf = _descend(ctx, root, lambda c: (named_in(c, ("tail",)), len(ctx.subtree(c))))
-        tip = leaf
+        tip = _descend(ctx, root, lambda c: (_named_in(ctx, c, ("tail",)), len(ctx.subtree(c))))
     else:
         best = None
         for c in tails:
@@ -114,12 +144,11 @@ def _spine_hierarchy(ctx, legs):
                     best = (ctx.reach(c), leaf)
         if best:
             tip = best[1]
-    if tip is not None:
-        while ctx.zero[tip] and ctx.parents[tip] >= 0:
-            tip = ctx.parents[tip]
-        if tip != pelvis:
-            spine["tail_tip"] = ctx.names[tip]
-    return spine
+    if tip is None:
+        return None
+    while ctx.zero[tip] and ctx.parents[tip] >= 0:
+        tip = ctx.parents[tip]
+    return tip if tip != pelvis else None
 
 
 def _spine_flat(ctx, legs, clav):
