@@ -14,7 +14,7 @@ def supports_document(path, motion, rig, supports, pattern) -> dict:
     feet = supports.feet_dict()
     levels = th.get("contact_levels") or {}
     for foot, d in feet.items():
-        # each foot's own contact reference (issue 11); ground_height stays their mean
+        # each foot's own contact reference; ground_height stays their mean
         d["contact_level"] = levels.get(foot, supports.ground_height)
     return {
         "file": str(path),
@@ -29,7 +29,7 @@ def supports_document(path, motion, rig, supports, pattern) -> dict:
         "in_place": bool(th.get("in_place", False)),
         "belt_speed": float(th.get("belt_speed", 0.0)),
         "rig": rig.to_dict(),
-        "warnings": list(motion.warnings) + list(getattr(pattern, "warnings", ())),
+        "warnings": list(motion.warnings) + list(pattern.warnings),
     }
 
 

@@ -29,7 +29,7 @@ def run(input, *, frames=None, height=None, speed=None, ground=None, min_phase=N
     th = inp.supports.thresholds or {}
     doc["in_place"] = bool(th.get("in_place", False))
     doc["belt_speed"] = float(th.get("belt_speed", 0.0))
-    doc["cyclic"] = getattr(inp, "cycle", None) is not None
+    doc["cyclic"] = inp.cycle is not None
     if doc["cyclic"]:
         _untile(doc, inp.cycle)
         # supports as detect-supports finds them on the clip (the analysis saw the tiled clip)
@@ -37,7 +37,7 @@ def run(input, *, frames=None, height=None, speed=None, ground=None, min_phase=N
         doc["feet"] = clip.feet_dict()
         doc["thresholds"] = dict(clip.thresholds or {})
         doc["ground_height"] = float(clip.ground_height)
-    if getattr(inp, "rest", None) is not None:
+    if inp.rest is not None:
         _mark_rest(doc, inp.rest)
     return CommandResult(doc, (), text_report(input, inp, report), list(inp.warnings))
 

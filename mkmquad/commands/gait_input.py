@@ -28,7 +28,7 @@ class GaitInput:
                  warnings=()):
         self.supports, self.root, self.hip_height = supports, root, hip_height
         self.pattern, self.signals, self.kind, self.warnings = pattern, signals, kind, list(warnings)
-        #: ``{"frames", "offset", "copies"}`` when a one-cycle clip was analysed tiled (issue 11)
+        #: ``{"frames", "offset", "copies"}`` when a one-cycle clip was analysed tiled
         self.cycle = None
         #: frames (F,) where the body is stationary and lowered (sitting, lying), or None
         self.rest = None

@@ -86,7 +86,7 @@ def error_line(exc: BaseException) -> str:
     and ``mkmquad: internal error: ...`` for anything else (a bug).
     """
     if isinstance(exc, MkmquadError):
-        text = phrase(Notice(exc.text(OPTIONS), getattr(exc, "hint", None)))
+        text = phrase(Notice(exc.text(OPTIONS), exc.hint))
         src = getattr(exc, "input", None)
         # errors about arrays or a rig know no file: name the input they came from
         if src and exc.path is None and exc.kind in ("invalid", "rig") and src not in text:

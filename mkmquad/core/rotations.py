@@ -54,6 +54,8 @@ def matrix_from_euler(angles, order: str, degrees: bool = True) -> np.ndarray:
         Angles about the axes of ``order``, in that order.
     order : str
         One of ``EULER_ORDERS``, intrinsic.
+    degrees : bool
+        Angles in degrees (default) or radians.
 
     Returns
     -------

@@ -53,6 +53,8 @@ def read(path, *, encoding: str = "utf-8") -> RawMotion:
     Parameters
     ----------
     path : str or path-like
+    encoding : str
+        Text encoding of the file.
 
     Returns
     -------
@@ -288,7 +290,7 @@ def _parse_motion(path, data, start, motion_line, joints):
     nonempty = np.flatnonzero(counts > 0)
     if values is None or values.size != n_frames * n_channels or nonempty.size != n_frames \
             or (nonempty.size and np.any(counts[nonempty] != n_channels)):
-        _diagnose(path, block, counts, line_starts, nonempty, first_data_line, n_frames, n_channels)
+        _diagnose(path, block, line_starts, nonempty, first_data_line, n_frames, n_channels)
     values = values.reshape(n_frames, n_channels) if n_channels else np.zeros((n_frames, 0))
     check_table(path, values, line_of_row=lambda f: first_data_line + int(nonempty[f]))
     return n_frames, frame_time, values
@@ -351,7 +353,7 @@ def _tokens_per_line(arr):
     return np.add.reduceat(starts, line_starts, dtype=np.int32), line_starts
 
 
-def _diagnose(path, block, counts, line_starts, nonempty, first_line, n_frames, n_channels):
+def _diagnose(path, block, line_starts, nonempty, first_line, n_frames, n_channels):
     """Find the first bad data line (slow path, runs only on a broken file)."""
     for k, li in enumerate(nonempty):
         if k >= n_frames:
@@ -512,6 +514,8 @@ def write(motion, path, *, units: str = "m", up: str = "y", order: str = "ZXY",
         read back under their own names.  Needs a hierarchy (joint tracks without one cannot be written as BVH).  When it has
         no local rotations they are computed from positions
         (:func:`mkmquad.core.kinematics.local_rotations_from_positions`).
+    path : str or path-like
+        The ``.bvh`` file written (atomically: complete or not at all).
     units : {'m', 'cm', 'mm', 'in', 'ft'}
         Units of the written numbers.
     up : {'y', 'z'}

@@ -148,7 +148,7 @@ def _head_cluster_frame(motion, idx):
     return _triangle_frame(full[:, head], full[:, best[1]], full[:, best[2]])
 
 
-def body_frames(pos: dict, has_tail=None):
+def body_frames(pos: dict):
     """Pelvis, bust and head frames built from positions alone (see model docstring)."""
     forward = pos["spine/bust"] - pos["spine/pelvis"]
     P = body_frame(forward, pos["LH/root"] - pos["RH/root"])

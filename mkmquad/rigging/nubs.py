@@ -69,7 +69,7 @@ def leaf_evidence(ctx, chain, left):
     if ctx.children[x] and not ctx.hints[x].is_end:
         return []  # a joint the rig goes on from (a named toe), not a nub or an End Site
     ref = ctx.ref
-    pos = getattr(ctx, "positions", None)
+    pos = ctx.positions
     if pos is not None and pos.shape[0] == 0:
         pos = None
     # Lengths from the frames (the reference pose is a per-joint median, not rigid).
@@ -148,14 +148,21 @@ def horselink_weights(hints, weights):
         return out
     out[extra] = {"distal": 1.0}
     for i in range(extra + 1, len(hints)):
-        h = hints[i]
-        if h.is_end:
-            continue
-        if h.key in ("foot", "ankle", "hock", "tarsus", "tarsal"):
-            out[i] = {"phalanx": 1.0}
-        elif h.key in ("toe", "toes", "toebase"):
-            out[i] = {"phalanx": 0.5, "extremity": 0.5}
+        w = _below_the_hock(hints[i])
+        if w is not None:
+            out[i] = w
     return out
+
+
+def _below_the_hock(h):
+    """Role weights of a joint below a HorseLink hock, by its name (None: keep its own)."""
+    if h.is_end:
+        return None
+    if h.key in ("foot", "ankle", "hock", "tarsus", "tarsal"):
+        return {"phalanx": 1.0}
+    if h.key in ("toe", "toes", "toebase"):
+        return {"phalanx": 0.5, "extremity": 0.5}
+    return None
 
 
 def horselink_by_name(hints, joints):
@@ -169,13 +176,9 @@ def horselink_by_name(hints, joints):
     extra = max(calves, key=lambda j: hints[j].index or 0)
     out = {extra: {"distal": 1.0}}
     for j in joints:
-        h = hints[j]
-        if h.is_end:
-            continue
-        if h.key in ("foot", "ankle", "hock", "tarsus", "tarsal"):
-            out[j] = {"phalanx": 1.0}
-        elif h.key in ("toe", "toes", "toebase"):
-            out[j] = {"phalanx": 0.5, "extremity": 0.5}
+        w = _below_the_hock(hints[j])
+        if w is not None:
+            out[j] = w
     return out
 
 

@@ -1,8 +1,7 @@
 """Capture artefacts applied to generated motions, with their exact truth kept.
 
 Real captures differ from :func:`mkmquad.synth.synthesize`'s motions in ways the analysis
-must survive (the README of the real captures shared beside the repository, issue 11): joint centres above or below the
-true contact point, differently per foot; paws that roll, so that their lowest joint rises
+must survive (``docs/supports.md``): joint centres above or below the true contact point, differently per foot; paws that roll, so that their lowest joint rises
 and slides a few millimetres while the foot supports; noise and soft tissue on every joint;
 a floor that is offset or slightly tilted; clip libraries that store one loopable stride, or
 cycles captured in place (no root travel, the stance feet sweep backwards as on a
@@ -74,8 +73,13 @@ def contact_offsets(motion, rig, offsets=None, seed: int = 0):
 
     Parameters
     ----------
+    motion : Motion
+    rig : QuadrupedRig
+        Its ``distal`` joints and everything below them move.
     offsets : sequence of 4 float, optional
         Metres, ``LF RF LH RH``.  Default: uniform in ``+-CONTACT_OFFSET``, seeded.
+    seed : int
+        Seed of the default offsets.
 
     Returns
     -------
@@ -110,8 +114,12 @@ def paw_roll(motion, rig, contact, rise=None, slide=None):
 
     Parameters
     ----------
+    motion : Motion
+    rig : QuadrupedRig
     contact : ndarray of bool, shape (F, 4)
         The truth (unchanged by this artefact).
+    rise, slide : float, optional
+        Metres; defaults ``ROLL_RISE_REL * L`` and ``ROLL_SLIDE_REL * L``.
     """
     from mkmquad.core.contact import phases_from_mask
     L = _leg_length(motion, rig)

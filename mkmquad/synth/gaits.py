@@ -159,6 +159,8 @@ def get_gait(name: str, duty=None, phases=None) -> Gait:
 
     Parameters
     ----------
+    name : str
+        One of ``GAIT_NAMES``.
     duty : sequence of float, optional
         1 value (all feet), 2 (fore, hind) or 4 (LF RF LH RH).
     phases : sequence of float, optional

@@ -700,6 +700,10 @@ def write_synth(result: SynthResult, path, *, units: str = "m", up: str = "y", o
 
     Parameters
     ----------
+    result : SynthResult
+        What :func:`synthesize` returned.
+    path : str or path-like
+        A ``.bvh`` file; the truth goes beside it as ``NAME.expected.json``.
     units, up, order, six_channels, precision
         As :func:`mkmquad.formats.bvh.write`; precision defaults to
         :data:`DEFAULT_PRECISION` for the units.

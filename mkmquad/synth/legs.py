@@ -131,6 +131,8 @@ def max_root_height(l_upper, stance_length, lengths, angles_of_u, margin=0.97, s
         ``u (K,) -> elevations (K, S)``.
     margin : float
         Largest allowed |root - wrist| as a fraction of ``l_upper``.
+    samples : int
+        Stance progress values ``u`` the reach is checked at (evenly spaced over [0, 1]).
 
     Returns
     -------

@@ -319,7 +319,7 @@ def test_in_process_mode_gives_the_same_numbers_and_exits_cleanly(blender_reads)
 
 
 def test_missing_ufbx_message(monkeypatch):
-    monkeypatch.setattr(fbx.reader, "_have_ufbx", lambda isolate: False)
+    monkeypatch.setattr(fbx.reader, "_have_ufbx", lambda: False)
     with pytest.raises(MkmquadError) as exc:
         fbx.read(FBX_DIR / "quad_trot_cm_yup.fbx")
     assert str(exc.value) == "FBX support needs the ufbx package: pip install 'mkmquad[fbx]'"

@@ -183,7 +183,7 @@ def test_unknown_take_via_api_names_the_takes():
 
 
 def test_missing_ufbx_via_cli(run_cli, monkeypatch, tmp_path):
-    monkeypatch.setattr(fbx.reader, "_have_ufbx", lambda isolate: False)
+    monkeypatch.setattr(fbx.reader, "_have_ufbx", lambda: False)
     res = run_cli("info", DOG_FBX)
     assert res.exit_code == 1
     assert res.stderr.strip() == "mkmquad: error: FBX support needs the ufbx package: pip install 'mkmquad[fbx]'"

@@ -37,7 +37,7 @@ _KEEP_FOREVER: list = []
 
 # --------------------------------------------------------------------------- parent side
 
-def _have_ufbx(isolate) -> bool:
+def _have_ufbx() -> bool:
     import importlib.util
     try:
         return importlib.util.find_spec("ufbx") is not None

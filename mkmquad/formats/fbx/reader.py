@@ -49,7 +49,7 @@ def _checked_options(path, fps, units, up, isolate):
         raise ValidationError(f"up axis: expected one of y, z, got {up!r}")
     if isolate is None:
         isolate = os.environ.get("MKMQUAD_FBX_INPROCESS", "") not in ("1", "true", "yes")
-    if not _have_ufbx(isolate):
+    if not _have_ufbx():
         raise MkmquadError(NEEDS_UFBX, kind="missing_dependency")
     return fps, isolate
 
@@ -227,7 +227,7 @@ def list_takes(path, *, isolate=None) -> list:
     sniff(path)
     if isolate is None:
         isolate = os.environ.get("MKMQUAD_FBX_INPROCESS", "") not in ("1", "true", "yes")
-    if not _have_ufbx(isolate):
+    if not _have_ufbx():
         raise MkmquadError(NEEDS_UFBX, kind="missing_dependency")
     header, _ = _call(path, {"path": os.path.abspath(path), "list_takes": True}, isolate)
     return header["takes"]

@@ -150,7 +150,7 @@ def _guard(fn, default=None):
         return default
 
 
-def _scene_metadata(ufbx, scene, keep) -> dict:
+def _scene_metadata(scene, keep) -> dict:
     st = scene.settings
     md = scene.metadata
     keep += [st, md]
@@ -360,7 +360,7 @@ def _extract(ufbx, request, keep) -> bytes:
     takes = _takes(scene, keep)
     if request.get("list_takes"):
         return _encode({"ok": True, "takes": [t[1] for t in takes]})
-    meta, warnings = _scene_metadata(ufbx, scene, keep)
+    meta, warnings = _scene_metadata(scene, keep)
     nodes, sel, names, parents, jkinds, excluded, more = _skeleton(ufbx, scene, keep)
     warnings += more
     if request.get("nodes") is not None:
