@@ -36,13 +36,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mkmquad.animation import kernels
 from mkmquad.animation.blend import blend_weights
 from mkmquad.animation.ground import FlatGround
 from mkmquad.animation.library import JOINT_PARTS, RATE_RANGE, MotionLibrary
-from mkmquad.animation.terrain import _rotation
-from mkmquad.core.geometry import norm, place, unit
 from mkmquad.errors import ValidationError
-from mkmquad.normalized.decode import fit_triangle
 
 #: log-speed margin before the gait selection leaves the current clip for a better one
 HYSTERESIS = float(np.log(1.25))
@@ -164,79 +162,6 @@ def _piecewise(tau, knots, vals, slope):
     return np.where(tau > last, vlast + (tau - last) * slope, out)
 
 
-def _front_turn(ang5, axis, hu, shoulders, feet, reach, down):
-    """Turn angle of the front about the pelvis: ``hBust = min(h1, h2, h5)`` in closed form.
-
-    ``ang5 (n,)`` turns the bust to h5.  Each shoulder (``shoulders (n, 2, 3)``, relative to
-    the pelvis, before the turn) moves on a circle about ``axis`` (horizontal, ``hu x UP``);
-    in the turn's plane (``hu``, ``UP``) it is at polar angle ``phi0 + a`` after a turn by
-    ``a``, its footprint (``feet``, relative to the pelvis) at ``psi``, and
-    ``|S - E|² = r² + rho² + (a_s - a_e)² - 2 r rho cos(phi - psi)``: the foot is within
-    ``reach`` where ``cos(phi - psi) >= kappa``.  Turning down from ``ang5``, a supporting
-    foot out of reach comes within it at ``phi = psi + arccos(kappa)``; the turn is the
-    smallest of those angles (and ``ang5``).  Where no turn reaches (``kappa > 1``) the front
-    turns to the footprint's nearest approach and the foot stops at the leg's length.
-    """
-    ax = axis[:, None]
-    h = hu[:, None]
-    s1, s2 = (shoulders * h).sum(-1), shoulders[..., 1]
-    a_s = (shoulders * ax).sum(-1)
-    p1, p2 = (feet * h).sum(-1), feet[..., 1]
-    a_e = (feet * ax).sum(-1)
-    r, rho = np.hypot(s1, s2), np.hypot(p1, p2)
-    off = r * r + rho * rho + (a_s - a_e) ** 2
-    with np.errstate(invalid="ignore", divide="ignore"):
-        kappa = np.where((r > 0) & (rho > 0), (off - reach * reach) / (2.0 * r * rho), -np.inf)
-    psi, beta = np.arctan2(p2, p1), np.arccos(_clamp(kappa, -1.0, 1.0))
-    phi5 = np.arctan2(s2, s1) + ang5[:, None]
-    inside = np.cos(phi5 - psi) >= kappa
-    dec = np.mod(phi5 - (psi + beta), 2.0 * np.pi)
-    cand = np.where(down & ~inside, ang5[:, None] - dec, np.inf)
-    return np.minimum(ang5, cand.min(axis=1))
-
-
-def _yaw(v, c, s, out=None, dx=None, dz=None):
-    """``v (n, ..., 3)`` turned about +Y by the heading (``c = k cos``, ``s = k sin``, per
-    animal, with the scale ``k`` folded in): local ``x`` (left) -> ``(c, 0, -s)``, local
-    ``z`` (forward) -> ``(s, 0, c)``.  Written out: a batched 3x3 matmul is several times
-    slower for these shapes."""
-    shape = (v.shape[0],) + (1,) * (v.ndim - 2)
-    c, s = c.reshape(shape), s.reshape(shape)
-    x, y, z = v[..., 0], v[..., 1], v[..., 2]
-    if out is None:
-        out = np.empty(v.shape)
-    if dx is None:
-        out[..., 0] = c * x + s * z
-        out[..., 2] = c * z - s * x
-    else:
-        # plus the translation (x, z) per animal: no second pass over the array
-        out[..., 0] = c * x + s * z + dx.reshape(shape)
-        out[..., 2] = c * z - s * x + dz.reshape(shape)
-    k = np.sqrt(c * c + s * s)
-    out[..., 1] = k * y
-    return out
-
-
-def _rotate(R, v, t=None):
-    """``R (n, 3, 3) @ v (+ t (n, 3))`` for every vector of ``v (n, ..., 3)``, per component:
-    numpy's batched matmul and einsum are 4-6x slower here, and their speed depends on the
-    operands' memory layout."""
-    shape = (R.shape[0],) + (1,) * (v.ndim - 2)
-    r = R.reshape(shape + (3, 3))
-    x, y, z = v[..., 0], v[..., 1], v[..., 2]
-    out = np.empty(v.shape)
-    tmp = np.empty(x.shape)
-    for i in range(3):
-        # the same sums in the same order as ``r0 x + r1 y + r2 z (+ t)``, into one buffer
-        o = out[..., i]
-        np.multiply(r[..., i, 0], x, out=o)
-        o += np.multiply(r[..., i, 1], y, out=tmp)
-        o += np.multiply(r[..., i, 2], z, out=tmp)
-        if t is not None:
-            o += t[:, i].reshape(shape)
-    return out
-
-
 def _smoothstep(u):
     u = _clamp(u, 0.0, 1.0)
     return u * u * (3.0 - 2.0 * u)
@@ -281,45 +206,7 @@ class _Group:
         self.i_pelvis = tpl.index["spine/pelvis"]
         self.i_bust = tpl.index["spine/bust"]
         self.front = np.flatnonzero(tpl.front)
-        f = self.front
-        self.front_slice = slice(int(f[0]), int(f[-1]) + 1) if f.size and np.array_equal(f, np.arange(f[0], f[-1] + 1)) else None
-
-    def rows(self, clip, frame):
-        """Rows of two neighbouring table frames and the weight of the second."""
-        n = self.count[clip]
-        f = _clamp(frame, 0.0, n - 1.0)
-        i0 = np.minimum(f.astype(np.int64), n - 2)
-        w = f - i0
-        return self.base[clip] + i0, w
-
-    def leg_sample(self, rows, w):
-        """The leg table (reach, sub-chain lengths, normals: ``(n, 4, 14)``) at rows ``(n, 4)``
-        of each leg, blended with the next row by ``w``: a 1-D take on the flattened table
-        (much faster than indexing with two arrays)."""
-        flat = self.legtab.reshape((-1,) + self.legtab.shape[2:])
-        i = (rows * 4 + np.arange(4)[None, :]).ravel()
-        a = np.take(flat, i, axis=0).reshape(rows.shape + flat.shape[1:])
-        b = np.take(flat, i + 4, axis=0).reshape(rows.shape + flat.shape[1:])
-        b -= a
-        b *= w[..., None]
-        b += a
-        return b
-
-    def sample_cols(self, table, clip, frame, cols):
-        """``sample`` at columns ``cols`` only (axis 1 of the table)."""
-        r0, w = self.rows(clip, frame)
-        a, b = table[r0[:, None], cols[None, :]], table[r0[:, None] + 1, cols[None, :]]
-        w = w.astype(table.dtype).reshape(w.shape + (1,) * (a.ndim - 1))
-        return a + (b - a) * w
-
-    def sample(self, table, clip, frame):
-        r0, w = self.rows(clip, frame)
-        a, b = np.take(table, r0, axis=0), np.take(table, r0 + 1, axis=0)
-        w = w.astype(table.dtype).reshape(w.shape + (1,) * (a.ndim - w.ndim))
-        b -= a
-        b *= w
-        b += a
-        return b
+        self.part = np.asarray(tpl.part, dtype=np.int64)
 
 
 class Herd:
@@ -391,6 +278,9 @@ class Herd:
         self.leg_length = np.array([lib.templates[t].morphology.leg_length for t in tidx]) * self.scale
         self.l_parts = np.flatnonzero(self.l_valid.any(axis=(0, 1))) if self.n_layers else np.zeros(0, np.int64)
         self.loco_priority = np.array([[float(s.priority.get(p, LOCOMOTION_PRIORITY)) for p in JOINT_PARTS] for s in specs])
+        self.act_fps = np.array([float(a.fps) for a in lib.actions], dtype=np.float64)
+        self._ground = kernels.ground_params(self.ground)
+        self._kernels = kernels
         self._init_state(specs)
 
     def _init_plans(self, lib):
@@ -657,197 +547,38 @@ class Herd:
         return ph, stance, u, phb, w, tr, body_a, body_b
 
     def _pose_group(self, g: _Group):
-        """Pose one template's animals (the module docstring's steps 4-9)."""
+        """Pose one template's animals (the module docstring's steps 4-8): the clip state in
+        numpy over the animals, then one compiled loop over them
+        (:func:`mkmquad.animation.kernels.pose_group`)."""
         sl = g.sl
         idx = np.arange(sl.start, sl.stop)
-        k = self.scale[sl]
-        legs = self._leg_state(idx)
-        X, reach, sub, normals = self._posture(g, idx, legs)
-        # world placement: yaw by the heading, uniform scale, on the root's path
-        ch, sh = np.cos(self.heading[sl]), np.sin(self.heading[sl])
-        W = _yaw(X, ch * k, sh * k, out=self.positions[sl, :X.shape[1]], dx=self.position[sl, 0],
-                 dz=self.position[sl, 1])
-        E_flat = W[:, g.legs[:, 0]] + _yaw(reach, ch * k, sh * k)
-        nrm = _yaw(normals, ch, sh)
-        stance, u = legs[1], legs[2]
-        target = self._feet(sl, stance, u, E_flat)
-        self._girdles(g, sl, W, nrm, target, E_flat, stance)
-        self._legs(g, sl, W, nrm, target, sub, stance)
-        self.target[sl] = target
+        ph, stance, u, phb, w, tr, body_a, body_b = self._leg_state(idx)
+        in_tr = np.zeros(idx.size, dtype=bool)
+        in_tr[tr] = True
+        wts = self._layer_weights(idx)
+        J = g.parents.size
+        self._kernels.pose_group(
+            g.positions, g.bone_lengths, g.legtab, g.count, g.base, self.frames, g.parents, g.all_joints, g.part,
+            g.legs, g.seg, g.bounds, g.totals, g.has_ph, g.i_pelvis, g.i_bust, g.front,
+            self.clip[sl], self.target_clip[sl], in_tr, body_a, body_b, w, ph, phb, stance, u,
+            self.scale[sl], self.heading[sl], self.position[sl],
+            wts, self.l_action[sl], self.l_start[sl], self.act_fps, g.n_loco, self.time,
+            *self._ground, self.started,
+            self.contact[sl], self.footprint[sl], self.lift_xz[sl], self.lift_y[sl], self.clearance[sl],
+            self.positions[sl, :J], self.target[sl], self.lowering[sl], self.unreachable[sl])
 
-    def _posture(self, g, idx, legs):
-        """Local posture: the body sampled (A -> B blended in bone space in a transition), each
-        leg's reach, sub-chain lengths and plane normals at its own phase, then the layers."""
-        ph, stance, u, phb, w, tr, body_a, body_b = legs
-        c = self.clip[idx]
-        X = g.sample(g.positions, c, body_a * self.frames[c])
-        if tr.size:
-            ca, cb = c[tr], self.target_clip[idx[tr]]
-            XB = g.sample(g.positions, cb, body_b[tr] * self.frames[cb])
-            la = g.sample(g.bone_lengths, ca, body_a[tr] * self.frames[ca])
-            lb = g.sample(g.bone_lengths, cb, body_b[tr] * self.frames[cb])
-            wt = w[tr][:, None]
-            joints = g.all_joints
-            XA = X[tr]
-            ba, _ = self._bones_of(g, XA, joints)
-            bb, _ = self._bones_of(g, XB, joints)
-            X[tr] = self._blend_bones(g, XA, [(ba, la[:, joints], 1.0 - wt), (bb, lb[:, joints], wt)], joints)
-        cl = np.repeat(c[:, None], 4, axis=1)
-        legq = g.leg_sample(*g.rows(cl, ph * self.frames[cl]))
-        if tr.size:
-            cb = np.repeat(self.target_clip[idx[tr]][:, None], 4, axis=1)
-            legq[tr] += (g.leg_sample(*g.rows(cb, phb[tr] * self.frames[cb])) - legq[tr]) * w[tr][:, None, None]
-        reach, sub = legq[..., :3], legq[..., 3:5]
-        normals = legq[..., 5:].reshape(legq.shape[:2] + (3, 3))
-        if self.n_layers:
-            X, reach, sub, normals = self._layers(g, idx, X, reach, sub, normals)
-        return X, reach, sub, normals
-
-    def _feet(self, sl, stance, u, E_flat):
-        """Extremity targets ``(n, 4, 3)``: footprints dropped on the ground at touchdown and
-        held; in swing the clip's path with the lift-off offset faded out, never below ground."""
-        ground = self.ground.height
-        gE = ground(E_flat[..., 0], E_flat[..., 2])
-        prev = self.contact[sl] if self.started else np.zeros_like(stance)
-        rise, fall = stance & ~prev, ~stance & prev
-        fp, clear = self.footprint[sl], self.clearance[sl]
-        new_fp = np.stack([E_flat[..., 0], gE + E_flat[..., 1], E_flat[..., 2]], -1)
-        fp[rise] = new_fp[rise]
-        clear[rise] = E_flat[..., 1][rise]
-        lxz, ly = self.lift_xz[sl], self.lift_y[sl]
-        if not self.started:
-            lxz[:] = 0.0
-            ly[:] = gE
-        lxz[fall] = fp[..., [0, 2]][fall] - E_flat[..., [0, 2]][fall]
-        ly[fall] = fp[..., 1][fall] - clear[fall]
-        s = _smoothstep(u)
-        sw_xz = E_flat[..., [0, 2]] + (1.0 - s)[..., None] * lxz
-        g_sw = ground(sw_xz[..., 0], sw_xz[..., 1])
-        sw_y = np.maximum(E_flat[..., 1] + (1.0 - s) * ly + s * g_sw, g_sw)
-        self.contact[sl] = stance
-        return np.where(stance[..., None], fp, np.stack([sw_xz[..., 0], sw_y, sw_xz[..., 1]], -1))
-
-    def _girdles(self, g, sl, W, nrm, target, E_flat, stance):
-        """``hRoot = min(h3, h4, h6)``: the whole body down; ``hBust = min(h1, h2, h5)``: the
-        front turned about the pelvis (closed form, :func:`_front_turn`).  In place on ``W``
-        and the fore legs' normals."""
-        n = W.shape[0]
-        k = self.scale[sl]
-        L = g.legs
-        follow = target[..., 1] - E_flat[..., 1]
-        f_fore, f_hind = follow[:, :2].mean(axis=1), follow[:, 2:].mean(axis=1)
-        totals = g.totals[None, :] * k[:, None]
-        pel = W[:, g.i_pelvis].copy()
-        pel[:, 1] += f_hind
-        roots = W[:, L[:, 0]]
-        roots[..., 1] += f_hind[:, None]
-        dxz = np.hypot(roots[..., 0] - target[..., 0], roots[..., 2] - target[..., 2])
-        allowed = target[..., 1] + np.sqrt(np.maximum(totals ** 2 - dxz ** 2, 0.0)) - (roots[..., 1] - pel[:, None, 1])
-        allowed = np.where(stance & (dxz < totals), allowed, np.inf)
-        h6 = pel[:, 1]
-        drop_p = np.maximum(h6 - np.minimum(h6, allowed[:, 2:].min(axis=1)), 0.0)
-        W[..., 1] += (f_hind - drop_p)[:, None]
-        pel = W[:, g.i_pelvis]
-        bust0 = W[:, g.i_bust]
-        h5 = bust0[:, 1] - f_hind + drop_p + f_fore
-        v = bust0 - pel
-        length = norm(v)
-        flat = v * np.array([1.0, 0.0, 1.0])
-        hu, _ = unit(flat, fallback=np.array([0.0, 0.0, 1.0]))
-        axis = np.stack([-hu[:, 2], np.zeros(n), hu[:, 0]], axis=-1)     # hu x UP, horizontal, unit
-        theta0 = np.arctan2(v[:, 1], norm(flat))
-        ang5 = np.arcsin(_clamp((h5 - pel[:, 1]) / np.where(length > 0, length, 1.0), -1.0, 1.0)) - theta0
-        shoulders = W[:, L[:2, 0]] - pel[:, None]
-        ang = _front_turn(ang5, axis, hu, shoulders, target[:, :2] - pel[:, None], totals[:, :2], stance[:, :2])
-        turn = np.flatnonzero(ang != 0.0)
-        if turn.size and g.front_slice is not None:
-            # contiguous front joints: turn every animal (a zero angle is exactly the identity)
-            Rm = _rotation(axis, ang)
-            fs = g.front_slice
-            # about the pelvis: R (x - p) + p = R x + (p - R p)
-            W[:, fs] = _rotate(Rm, W[:, fs], pel - _rotate(Rm, pel[:, None])[:, 0])
-            nrm[:, :2] = _rotate(Rm, nrm[:, :2])
-        elif turn.size:
-            Rm = _rotation(axis[turn], ang[turn])
-            rows, F = turn[:, None], g.front[None, :]
-            pt = pel[turn][:, None]
-            W[rows, F] = _rotate(Rm, W[rows, F] - pt) + pt
-            nrm[turn, :2] = _rotate(Rm, nrm[turn, :2])
-        self.lowering[sl, 0] = np.maximum(h5 - W[:, g.i_bust, 1], 0.0)
-        self.lowering[sl, 1] = drop_p
-
-    def _legs(self, g, sl, W, nrm, target, sub, stance):
-        """Legs rebuilt analytically (decode's reach rule and sphere/sphere/plane solver, in
-        float64), written into ``W``."""
-        k = self.scale[sl]
-        L = g.legs
-        R = W[:, L[:, 0]]
-        bnd = g.bounds[None] * k[:, None, None]
-        segl = g.seg[None] * k[:, None, None]
-        limb_v = target - R
-        a, b, reached = fit_triangle(sub[..., 0] * k[:, None], sub[..., 1] * k[:, None], norm(limb_v),
-                                     bnd[..., 0], bnd[..., 1], bnd[..., 2], bnd[..., 3])
-        uvec, _ = unit(limb_v, fallback=np.array([0.0, -1.0, 0.0]))
-        E = np.where(reached[..., None], target, R + uvec * (a + b)[..., None])
-        self.unreachable[sl] = stance & ~reached
-        Wr = place(R, E - R, nrm[:, :, 0], a, b)
-        W[:, L[:, 1]] = place(R, Wr - R, nrm[:, :, 1], segl[..., 0], segl[..., 1])
-        W[:, L[:, 2]] = Wr
-        W[:, L[:, 4]] = E
-        if g.has_ph.any():
-            legs_ph = np.flatnonzero(g.has_ph)
-            Ph = place(Wr, E - Wr, nrm[:, :, 2], segl[..., 2], segl[..., 3])
-            W[:, L[legs_ph, 3]] = Ph[:, legs_ph]
-
-    # ------------------------------------------------------------------ blending
-    @staticmethod
-    def _blend_bones(g, X, actions, joints):
-        """``X (m, J, 3)`` with ``joints`` rebuilt from Φ/transition-weighted bone vectors.
-
-        ``actions``: ``(bones (m, k, 3), lengths (m, k), weights (m, k))`` per action at the
-        ``k`` joints (a root joint's "bone" is its position); each bone is given the weighted
-        length, so blending never stretches a bone.  ``joints`` are chained parents first,
-        one indexed add per depth.  ``X`` is modified in place (callers pass a copy).
-        """
-        par = g.parents[joints]
-        # accumulated in place (``sum`` would start from 0 and allocate once per term)
-        (bo0, ln0, w0), rest = actions[0], actions[1:]
-        b = w0[..., None] * bo0
-        ell = w0 * ln0
-        for bo, ln, w in rest:
-            b += w[..., None] * bo
-            ell += w * ln
-        u, nb = unit(b)
-        root = par < 0
-        b = np.where(((nb > 0) & ~root[None, :])[..., None], u * ell[..., None], b)
-        depth = g.depth[joints]
-        for d in np.unique(depth):
-            k = np.flatnonzero(depth == d)
-            if root[k[0]]:
-                X[:, joints[k]] = b[:, k]
-            else:
-                X[:, joints[k]] = X[:, par[k]] + b[:, k]
-        return X
-
-    @staticmethod
-    def _bones_of(g, X, joints):
-        """Bone vectors ``(m, k, 3)`` and lengths ``(m, k)`` of positions ``X`` at ``joints``."""
-        par = g.parents[joints]
-        bo = X[:, joints] - np.where((par >= 0)[None, :, None], X[:, np.maximum(par, 0)], 0.0)
-        return bo, norm(bo)
-
-    def _layers(self, g, idx, X, reach, sub, normals):
+    def _layer_weights(self, idx):
+        """Φ blend weights ``(n, 1 + L, P)`` of the locomotion and each layer per part (parts no
+        layer gives a priority to are the locomotion's alone), stored in :attr:`weights`."""
         t = self.time
         n = idx.size
         L = self.n_layers
-        act = self.l_action[idx]
-        active = (act >= 0) & (t >= self.l_start[idx]) & (t < self.l_end[idx])
-        # Φ on the parts some layer gives a priority to; the others are the locomotion's alone
-        parts = self.l_parts
-        P = len(JOINT_PARTS)
-        w = np.zeros((n, 1 + L, P))
+        w = np.zeros((n, 1 + L, len(JOINT_PARTS)))
         w[:, 0] = 1.0
-        if parts.size:
+        parts = self.l_parts
+        if L and parts.size:
+            act = self.l_action[idx]
+            active = (act >= 0) & (t >= self.l_start[idx]) & (t < self.l_end[idx])
             prio = np.empty((n, 1 + L, parts.size))
             valid = np.ones((n, 1 + L, parts.size), dtype=bool)
             prio[:, 0] = self.loco_priority[idx][:, parts]
@@ -855,55 +586,7 @@ class Herd:
             valid[:, 1:] = self.l_valid[idx][:, :, parts] & active[..., None]
             w[:, :, parts] = blend_weights(prio, self.delta_p, self.eps, valid)
         self.weights[idx] = w
-        use = np.flatnonzero((w[:, 1:] > 0).any(axis=(1, 2)))
-        if not use.size:
-            return X, reach, sub, normals
-        part = g.tpl.part
-        body = part < JOINT_PARTS.index("LF")
-        touched = (w[use][:, 1:][:, :, part] > 0).any(axis=(0, 1)) & body
-        # joints below a touched joint follow it (chained from it)
-        moved = touched.copy()
-        for j in g.order:
-            if g.parents[j] >= 0 and moved[g.parents[j]]:
-                moved[j] = True
-        joints = np.array([j for j in np.concatenate([np.flatnonzero(g.parents < 0), g.order]) if moved[j]],
-                          dtype=np.int64)
-        if joints.size:
-            Xu = X[use]
-            wj = w[use][:, :, part[joints]]                                   # (m, 1+L, k)
-            bo, ln = self._bones_of(g, Xu, joints)
-            actions = [(bo, ln, wj[:, 0])]
-            par = g.parents[joints]
-            cols = np.concatenate([joints, np.maximum(par, 0)])
-            for l in range(L):
-                a_ix = np.maximum(act[use, l], 0)
-                clip = g.n_loco + a_ix
-                fps = np.array([a.fps for a in self.lib.actions])[a_ix]
-                frame = np.maximum(t - self.l_start[idx[use], l], 0.0) * fps
-                S = g.sample_cols(g.positions, clip, frame, cols)
-                k = joints.size
-                bl = S[:, :k] - np.where((par >= 0)[None, :, None], S[:, k:], 0.0)
-                actions.append((bl, g.sample_cols(g.bone_lengths, clip, frame, joints), wj[:, 1 + l]))
-            X[use] = self._blend_bones(g, Xu, actions, joints)
-        # legs: their parts' weights on the sampled leg quantities (layers rarely drive legs)
-        leg_w = w[use][:, :, 5:]                                     # (m, 1+L, 4)
-        if (leg_w[:, 1:] > 0).any():
-            for l in range(L):
-                a_ix = act[use, l]
-                clip = np.repeat((g.n_loco + np.maximum(a_ix, 0))[:, None], 4, axis=1)
-                fps = np.array([self.lib.actions[i].fps for i in np.maximum(a_ix, 0)])
-                frame = np.repeat((np.maximum(t - self.l_start[idx[use], l], 0.0) * fps)[:, None], 4, axis=1)
-                rows, wl = g.rows(clip, frame)
-                li = np.arange(4)[None, :]
-                wv = leg_w[:, 1 + l]
-                lr = g.reach[rows, li] + (g.reach[rows + 1, li] - g.reach[rows, li]) * wl[..., None]
-                ls_ = g.sub[rows, li] + (g.sub[rows + 1, li] - g.sub[rows, li]) * wl[..., None]
-                ln = g.normals[rows, li] + (g.normals[rows + 1, li] - g.normals[rows, li]) * wl[..., None, None]
-                w0 = leg_w[:, 0]
-                reach[use] = w0[..., None] * reach[use] + wv[..., None] * lr
-                sub[use] = w0[..., None] * sub[use] + wv[..., None] * ls_
-                normals[use] = w0[..., None, None] * normals[use] + wv[..., None, None] * ln
-        return X, reach, sub, normals
+        return w
 
     # ------------------------------------------------------------------ export
     def local_rotations(self, positions=None) -> np.ndarray:

@@ -8,7 +8,7 @@ import sys
 
 from tests.conftest import SAMPLES
 
-HEAVY = ("scipy", "matplotlib", "h5py", "ufbx")
+HEAVY = ("scipy", "matplotlib", "h5py", "ufbx", "numba")
 
 
 def _imported_after(args):
