@@ -145,28 +145,6 @@ def _eval_keys(times, vals, t):
     return v0 + (v1 - v0) * u
 
 
-def _piecewise(tau, knots, vals, slope):
-    """Piecewise-linear map ``tau -> value`` through ``(knots, vals)`` (rows per animal),
-    extrapolated with ``slope`` (per animal) outside the knots."""
-    n = knots.shape[-1]
-    idx = _clamp(np.sum(knots <= tau[:, None], axis=-1) - 1, 0, n - 2)
-    k0, k1 = _pick(knots, idx), _pick(knots, idx + 1)
-    v0, v1 = _pick(vals, idx), _pick(vals, idx + 1)
-    span = k1 - k0
-    ok = np.isfinite(span) & (span > 0)
-    inside = v0 + (v1 - v0) * _clamp((tau - k0) / np.where(ok, span, 1.0), 0.0, 1.0)
-    first, last = knots[:, 0], np.max(np.where(np.isfinite(knots), knots, -np.inf), axis=-1)
-    vfirst = vals[:, 0]
-    vlast = _pick(vals, np.sum(np.isfinite(knots), axis=-1) - 1)
-    out = np.where(tau < first, vfirst + (tau - first) * slope, inside)
-    return np.where(tau > last, vlast + (tau - last) * slope, out)
-
-
-def _smoothstep(u):
-    u = _clamp(u, 0.0, 1.0)
-    return u * u * (3.0 - 2.0 * u)
-
-
 class _Group:
     """Animals of one template: a contiguous slice and the template's stacked tables."""
 
@@ -207,6 +185,11 @@ class _Group:
         self.i_bust = tpl.index["spine/bust"]
         self.front = np.flatnonzero(tpl.front)
         self.part = np.asarray(tpl.part, dtype=np.int64)
+        frames = np.array([c.cycle[1] - c.cycle[0] for c in lib.clips], dtype=np.float64)
+        self.kernel_tables = (self.positions, self.bone_lengths, self.legtab, self.count.astype(np.int64),
+                              self.base.astype(np.int64), frames, self.parents, self.all_joints, self.part)
+        self.kernel_skeleton = (self.legs, self.seg, self.bounds, self.totals, self.has_ph, int(self.i_pelvis),
+                                int(self.i_bust), self.front.astype(np.int64))
 
 
 class Herd:
@@ -281,47 +264,47 @@ class Herd:
         self.act_fps = np.array([float(a.fps) for a in lib.actions], dtype=np.float64)
         self._ground = kernels.ground_params(self.ground)
         self._kernels = kernels
+        self.log_eps = float(np.log(self.eps))
+        self._plan_tables = (self.p_bounds, self.p_stance, self.p_t0, self.p_t1, self.sync_k, self.sync_p,
+                             self.sync_w, self.sync_r, self.sync_n)
         self._init_state(specs)
 
     def _init_plans(self, lib):
-        """The library's plans padded into arrays (``p_*``) for per-animal lookups."""
+        """The library's plans padded into arrays (``p_*``, ``sync_*``) for per-animal lookups
+        (a library of one clip has none: zero-length arrays)."""
         C = len(lib.clips)
         pairs = sorted(lib.plans)
         self.pair_index = np.full((C, C), -1, dtype=np.int64)
         for p, key in enumerate(pairs):
             self.pair_index[key] = p
         plans = [lib.plans[k] for k in pairs]
-        if plans:
-            Kb = max(p.bounds.shape[1] for p in plans)
-            Ka = max(p.knots_a.size for p in plans)
-            Kk = max(p.knots_b.size for p in plans)
-            self.p_bounds = np.full((len(plans), 4, Kb), np.inf)
-            self.p_stance = np.zeros((len(plans), 4, Kb), dtype=bool)
-            self.p_ka = np.full((len(plans), Ka), np.inf)
-            self.p_pa = np.zeros((len(plans), Ka))
-            self.p_kb = np.full((len(plans), Kk), np.inf)
-            self.p_pb = np.zeros((len(plans), Kk))
-            for p, pl in enumerate(plans):
-                self.p_bounds[p, :, :pl.bounds.shape[1]] = pl.bounds
-                self.p_stance[p, :, :pl.stance.shape[1]] = pl.stance
-                self.p_ka[p, :pl.knots_a.size] = pl.knots_a
-                self.p_pa[p, :pl.phase_a.size] = pl.phase_a
-                self.p_pa[p, pl.phase_a.size:] = pl.phase_a[-1]
-                self.p_kb[p, :pl.knots_b.size] = pl.knots_b
-                self.p_pb[p, :pl.phase_b.size] = pl.phase_b
-                self.p_pb[p, pl.phase_b.size:] = pl.phase_b[-1]
-            Km = max(p.reach_knots.size for p in plans)
-            self.p_mk = np.full((len(plans), Km), np.inf)
-            self.p_mf = np.ones((len(plans), Km))
-            for p, pl in enumerate(plans):
-                self.p_mk[p, :pl.reach_knots.size] = pl.reach_knots
-                self.p_mf[p, :pl.reach_factor.size] = pl.reach_factor
-            self.p_t0 = np.array([p.t_start for p in plans])
-            self.p_t1 = np.array([p.t_end for p in plans])
-            self.p_r0 = np.array([p.ramp[0] for p in plans])
-            self.p_r1 = np.array([p.ramp[1] for p in plans])
-            self.p_from = np.array([k[0] for k in pairs])
-            self.p_to = np.array([k[1] for k in pairs])
+        P = len(plans)
+        Kb = max([p.bounds.shape[1] for p in plans] + [2])
+        Km = max([p.reach_knots.size for p in plans] + [1])
+        Ks = max([max(p.sync_a[0].size, p.sync_b[0].size) for p in plans] + [1])
+        self.p_bounds = np.full((P, 4, Kb), np.inf)
+        self.p_stance = np.zeros((P, 4, Kb), dtype=bool)
+        self.p_mk = np.full((P, Km), np.inf)
+        self.p_mf = np.ones((P, Km))
+        # the body phase maps of A and B while they play together (timewarp.phase_segments)
+        self.sync_k = np.full((P, 2, Ks), np.inf)
+        self.sync_p = np.zeros((P, 2, Ks))
+        self.sync_w = np.zeros((P, 2, Ks))
+        self.sync_r = np.ones((P, 2, Ks))
+        self.sync_n = np.zeros((P, 2), dtype=np.int64)
+        for p, pl in enumerate(plans):
+            self.p_bounds[p, :, :pl.bounds.shape[1]] = pl.bounds
+            self.p_stance[p, :, :pl.stance.shape[1]] = pl.stance
+            self.p_mk[p, :pl.reach_knots.size] = pl.reach_knots
+            self.p_mf[p, :pl.reach_factor.size] = pl.reach_factor
+            for s, (k, ph, w, r) in enumerate((pl.sync_a, pl.sync_b)):
+                self.sync_k[p, s, :k.size], self.sync_p[p, s, :k.size] = k, ph
+                self.sync_w[p, s, :w.size], self.sync_r[p, s, :r.size] = w, r
+                self.sync_n[p, s] = k.size
+        self.p_t0 = np.array([p.t_start for p in plans], dtype=np.float64)
+        self.p_t1 = np.array([p.t_end for p in plans], dtype=np.float64)
+        self.p_r0 = np.array([p.ramp[0] for p in plans], dtype=np.float64)
+        self.p_r1 = np.array([p.ramp[1] for p in plans], dtype=np.float64)
 
     def _init_layers(self, lib, specs):
         """Layer slots (one per layer position of the specs): actions, windows, priority keys."""
@@ -351,6 +334,8 @@ class Herd:
                         self.l_valid[a, l, p] = True
                     row.append(keys_p)
                 prio_keys.append(row)
+        self.l_ptimes_p = np.zeros((A, L, 0, 2))
+        self.l_pvals_p = np.zeros((A, L, 0, 2))
         if L:
             K = max(len(k) for row in prio_keys for k in row)
             flat = [k for row in prio_keys for k in row]
@@ -388,6 +373,7 @@ class Herd:
         self.unreachable = np.zeros((A, 4), dtype=bool)
         self.started = False
         self.positions = np.full((A, self.J, 3), np.nan)
+        self.body_phase = np.zeros((A, 2))
 
 
     # ------------------------------------------------------------------ selection
@@ -408,82 +394,6 @@ class Herd:
         """``(A,)`` bool: some clip covers speed ``v`` (per animal)."""
         cost, _ = self._cost(np.broadcast_to(np.asarray(v, dtype=np.float64), self.scale.shape))
         return np.isfinite(cost).any(axis=1)
-
-    # ------------------------------------------------------------------ clocks
-    def _advance(self, dt):
-        A = self.scale.size
-        t = self.time
-        cmd = _eval_keys(self.cmd_times, self.cmd_vals, t)
-        steady = ~self.in_transition
-        # gait selection with hysteresis (steady animals only)
-        cost, _ = self._cost(cmd)
-        ar = np.arange(A)
-        cur = cost[ar, self.clip]
-        des = self._desired(cmd)
-        better = cost[ar, des] < cur - HYSTERESIS
-        want = steady & (des != self.clip) & (better | ~np.isfinite(cur))
-        self.pending = np.where(want, des, np.where(steady, -1, self.pending))
-        # speed: bounded acceleration outside transitions
-        amax = ACCELERATION * self.leg_length * dt
-        self.speed = np.where(steady, self.speed + _clamp(cmd - self.speed, -amax, amax), self.speed)
-        if dt <= 0:
-            return
-        # steady clocks
-        c = self.clip
-        rate = self.speed / self.natural[ar, c]
-        new_phase = self.phase + rate * dt / self.period[c]
-        wrapped = steady & (new_phase >= 1.0)
-        start = wrapped & (self.pending >= 0)
-        self.phase = np.where(steady, np.mod(new_phase, 1.0), self.phase)
-        # running transitions
-        tr = np.flatnonzero(self.in_transition)
-        if tr.size:
-            p = self.pair[tr]
-            S = self._ramp(p, self.tau[tr])
-            va, vb = self.natural[tr, self.clip[tr]], self.natural[tr, self.target_clip[tr]]
-            vplan = (va + (vb - va) * S) * self._reach(p, self.tau[tr])
-            self.rho[:] = 0.0
-            self.rho[tr] = self.speed[tr] / vplan
-            self.tau[tr] += self.rho[tr] * dt
-            S = self._ramp(p, self.tau[tr])
-            self.speed[tr] = self.v0[tr] + (self.v1[tr] - self.v0[tr]) * S
-            done = self.tau[tr] >= self.p_t1[p]
-            if np.any(done):
-                d = tr[done]
-                b = self.target_clip[d]
-                self.phase[d] = np.mod((self.tau[d] - self.p_t1[self.pair[d]]) / self.period[b], 1.0)
-                self.clip[d] = b
-                self.in_transition[d] = False
-                self.target_clip[d] = -1
-                self.pending[d] = -1
-        # new transitions (at a cycle start of the current clip)
-        st = np.flatnonzero(start)
-        if st.size:
-            b = self.pending[st]
-            p = self.pair_index[self.clip[st], b]
-            self.pair[st] = p
-            self.target_clip[st] = b
-            self.in_transition[st] = True
-            self.tau[st] = self.p_t0[p] + self.phase[st] * self.period[self.clip[st]]
-            self.v0[st] = self.speed[st]
-            nb = self.natural[st, b]
-            self.v1[st] = np.clip(cmd[st], nb * RATE_RANGE[0], nb * RATE_RANGE[1])
-            self.pending[st] = -1
-        # the root's path
-        self.position += (self.speed * dt)[:, None] * np.stack([np.sin(self.heading), np.cos(self.heading)], -1)
-
-
-    def _reach(self, p, tau):
-        """The plan's distance factor ``m(tau)`` (see :class:`~mkmquad.animation.library.Plan`)."""
-        k = _clamp(np.sum(self.p_mk[p] <= tau[:, None], axis=-1) - 1, 0, self.p_mf.shape[1] - 1)
-        return self.p_mf[p, k]
-
-    def _ramp(self, p, tau):
-        r0, r1 = self.p_r0[p], self.p_r1[p]
-        u = _clamp((tau - r0) / np.where(r1 > r0, r1 - r0, 1.0), 0.0, 1.0)
-        # timewarp.smooth_ramp(u, 0, 1, 0, 1) (the C1 Hermite ramp), written out: its general
-        # Hermite evaluation costs more than the rest of a one-animal step
-        return u * u * (3.0 - 2.0 * u)
 
     # ------------------------------------------------------------------ step
     def step(self, dt: float) -> np.ndarray:
@@ -511,82 +421,34 @@ class Herd:
         self.started = True
         return self.positions
 
-    def _leg_state(self, idx):
-        """Per animal of ``idx`` and leg: (phase in the current clip, stance, swing progress,
-        phase in the target clip, blend weight)."""
-        n = idx.size
-        c = self.clip[idx]
-        ph = np.repeat(self.phase[idx][:, None], 4, axis=1)
-        x = np.mod(ph - self.on[c], 1.0)
-        duty = self.duty[c]
-        stance = x < duty
-        u = np.where(stance, x / duty, (x - duty) / (1.0 - duty))
-        phb = ph.copy()
-        w = np.zeros(n)
-        tr = np.flatnonzero(self.in_transition[idx])
-        body_a = self.phase[idx].copy()
-        body_b = self.phase[idx].copy()
-        if tr.size:
-            a = idx[tr]
-            p = self.pair[a]
-            tau = self.tau[a]
-            bnd = self.p_bounds[p]                                   # (m, 4, K)
-            k = _clamp(np.sum(bnd <= tau[:, None, None], axis=-1) - 1, 0, bnd.shape[-1] - 2)
-            b0, b1 = _pick(bnd, k), _pick(bnd, k + 1)
-            uu = _clamp((tau[:, None] - b0) / np.where(np.isfinite(b1) & (b1 > b0), b1 - b0, 1.0), 0.0, 1.0)
-            kind = _pick(self.p_stance[p], k)
-            stance[tr], u[tr] = kind, uu
-            ca, cb = self.clip[a], self.target_clip[a]
-            for src, out in ((ca, ph), (cb, phb)):
-                on, dd = self.on[src], self.duty[src]
-                out[tr] = np.mod(np.where(kind, on + uu * dd, on + dd + uu * (1.0 - dd)), 1.0)
-            t0, t1 = self.p_t0[p], self.p_t1[p]
-            w[tr] = _smoothstep((tau - t0) / (t1 - t0))
-            body_a[tr] = np.mod(_piecewise(tau, self.p_ka[p], self.p_pa[p], 1.0 / self.period[ca]), 1.0)
-            body_b[tr] = np.mod(_piecewise(tau, self.p_kb[p], self.p_pb[p], 1.0 / self.period[cb]), 1.0)
-        return ph, stance, u, phb, w, tr, body_a, body_b
+    def _advance(self, dt):
+        """Steps 1-3 (speed, gait selection, clocks, transitions, path) for every animal:
+        :func:`mkmquad.animation.kernels.advance`, in place on the state arrays."""
+        self._kernels.advance(
+            dt, self.time, self.cmd_times, self.cmd_vals, self.natural, self.period, self.leg_length,
+            RATE_RANGE[0], RATE_RANGE[1], HYSTERESIS, ACCELERATION,
+            self.pair_index, self.p_t0, self.p_t1, self.p_r0, self.p_r1, self.p_mk, self.p_mf,
+            self.in_transition, self.clip, self.pending, self.target_clip, self.pair, self.phase, self.speed,
+            self.tau, self.rho, self.v0, self.v1, self.position, self.heading)
 
     def _pose_group(self, g: _Group):
-        """Pose one template's animals (the module docstring's steps 4-8): the clip state in
-        numpy over the animals, then one compiled loop over them
-        (:func:`mkmquad.animation.kernels.pose_group`)."""
+        """Pose one template's animals (steps 4-8):
+        :func:`mkmquad.animation.kernels.pose_group`, one compiled loop over them."""
         sl = g.sl
-        idx = np.arange(sl.start, sl.stop)
-        ph, stance, u, phb, w, tr, body_a, body_b = self._leg_state(idx)
-        in_tr = np.zeros(idx.size, dtype=bool)
-        in_tr[tr] = True
-        wts = self._layer_weights(idx)
         J = g.parents.size
         self._kernels.pose_group(
-            g.positions, g.bone_lengths, g.legtab, g.count, g.base, self.frames, g.parents, g.all_joints, g.part,
-            g.legs, g.seg, g.bounds, g.totals, g.has_ph, g.i_pelvis, g.i_bust, g.front,
-            self.clip[sl], self.target_clip[sl], in_tr, body_a, body_b, w, ph, phb, stance, u,
-            self.scale[sl], self.heading[sl], self.position[sl],
-            wts, self.l_action[sl], self.l_start[sl], self.act_fps, g.n_loco, self.time,
-            *self._ground, self.started,
-            self.contact[sl], self.footprint[sl], self.lift_xz[sl], self.lift_y[sl], self.clearance[sl],
-            self.positions[sl, :J], self.target[sl], self.lowering[sl], self.unreachable[sl])
-
-    def _layer_weights(self, idx):
-        """Φ blend weights ``(n, 1 + L, P)`` of the locomotion and each layer per part (parts no
-        layer gives a priority to are the locomotion's alone), stored in :attr:`weights`."""
-        t = self.time
-        n = idx.size
-        L = self.n_layers
-        w = np.zeros((n, 1 + L, len(JOINT_PARTS)))
-        w[:, 0] = 1.0
-        parts = self.l_parts
-        if L and parts.size:
-            act = self.l_action[idx]
-            active = (act >= 0) & (t >= self.l_start[idx]) & (t < self.l_end[idx])
-            prio = np.empty((n, 1 + L, parts.size))
-            valid = np.ones((n, 1 + L, parts.size), dtype=bool)
-            prio[:, 0] = self.loco_priority[idx][:, parts]
-            prio[:, 1:] = _eval_keys(self.l_ptimes_p[idx], self.l_pvals_p[idx], t)
-            valid[:, 1:] = self.l_valid[idx][:, :, parts] & active[..., None]
-            w[:, :, parts] = blend_weights(prio, self.delta_p, self.eps, valid)
-        self.weights[idx] = w
-        return w
+            g.kernel_tables, g.kernel_skeleton,
+            (self.clip[sl], self.phase[sl], self.in_transition[sl], self.target_clip[sl], self.pair[sl],
+             self.tau[sl], self.on, self.duty, self.period),
+            self._plan_tables,
+            (self.loco_priority[sl], self.l_parts, self.l_action[sl], self.l_start[sl], self.l_end[sl],
+             self.l_valid[sl], self.l_ptimes_p[sl], self.l_pvals_p[sl], self.delta_p, self.log_eps, self.act_fps,
+             g.n_loco, self.time),
+            (self.scale[sl], self.heading[sl], self.position[sl]),
+            self._ground + (self.started, self.contact[sl], self.footprint[sl], self.lift_xz[sl], self.lift_y[sl],
+                            self.clearance[sl]),
+            (self.positions[sl, :J], self.target[sl], self.lowering[sl], self.unreachable[sl], self.weights[sl],
+             self.body_phase[sl]))
 
     # ------------------------------------------------------------------ export
     def local_rotations(self, positions=None) -> np.ndarray:

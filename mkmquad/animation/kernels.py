@@ -435,90 +435,347 @@ def _legs(W, nrm, tgt, sub, stance, k, legs, seg, bounds, has_ph, unreach, tmp):
             W[Ph, 0], W[Ph, 1], W[Ph, 2] = tmp[0], tmp[1], tmp[2]
 
 
+# --------------------------------------------------------------------------- clocks
+
+@njit(**_JIT)
+def eval_keys1(times, vals, t):
+    """Piecewise-linear keys at ``t`` (constant outside): ``herd._eval_keys`` for one row."""
+    K = times.size
+    c = 0
+    for i in range(K):
+        if times[i] <= t:
+            c += 1
+    i = min(max(c - 1, 0), K - 2)
+    t0, t1 = times[i], times[i + 1]
+    u = min(max((t - t0) / (t1 - t0 if t1 > t0 else 1.0), 0.0), 1.0)
+    return vals[i] + (vals[i + 1] - vals[i]) * u
+
+
+@njit(**_JIT)
+def _smoothstep(u):
+    u = min(max(u, 0.0), 1.0)
+    return u * u * (3.0 - 2.0 * u)
+
+
+@njit(**_JIT)
+def advance(dt, t, cmd_times, cmd_vals, natural, period, leg_length, rate_lo, rate_hi, hysteresis, acceleration,
+            pair_index, p_t0, p_t1, p_r0, p_r1, p_mk, p_mf,
+            in_tr, clip, pending, target_clip, pair, phase, speed, tau, rho, v0, v1, position, heading):
+    """Steps 1-3 of a herd step for every animal, in place on the clock state: speed command,
+    gait selection with hysteresis, steady clocks, running and starting transitions, the
+    root's path (``Herd._advance``'s rules, animal by animal)."""
+    A, C = natural.shape
+    for a in range(A):
+        cmd = eval_keys1(cmd_times[a], cmd_vals[a], t)
+        steady = not in_tr[a]
+        c = clip[a]
+        best, best_key, best_cost, cur = 0, math.inf, math.inf, math.inf
+        for q in range(C):
+            r = cmd / natural[a, q]
+            raw = abs(math.log(r)) if r > 0 else math.inf
+            ok = r >= rate_lo * (1 - 1e-9) and r <= rate_hi * (1 + 1e-9)
+            cost = raw if ok else math.inf
+            key = cost if ok else 1e300 + raw
+            if q == 0 or key < best_key:
+                best, best_key, best_cost = q, key, cost
+            if q == c:
+                cur = cost
+        if steady:
+            if best != c and (best_cost < cur - hysteresis or not math.isfinite(cur)):
+                pending[a] = best
+            else:
+                pending[a] = -1
+            amax = acceleration * leg_length[a] * dt
+            speed[a] = speed[a] + min(max(cmd - speed[a], -amax), amax)
+        if dt <= 0:
+            continue
+        new_phase = phase[a] + speed[a] / natural[a, c] * dt / period[c]
+        start = steady and new_phase >= 1.0 and pending[a] >= 0
+        if steady:
+            phase[a] = new_phase % 1.0
+        rho[a] = 0.0
+        if not steady:
+            p = pair[a]
+            S = _ramp(p_r0[p], p_r1[p], tau[a])
+            va, vb = natural[a, c], natural[a, target_clip[a]]
+            vplan = (va + (vb - va) * S) * _reach(p_mk[p], p_mf[p], tau[a])
+            rho[a] = speed[a] / vplan
+            tau[a] += rho[a] * dt
+            speed[a] = v0[a] + (v1[a] - v0[a]) * _ramp(p_r0[p], p_r1[p], tau[a])
+            if tau[a] >= p_t1[p]:
+                b = target_clip[a]
+                phase[a] = ((tau[a] - p_t1[p]) / period[b]) % 1.0
+                clip[a] = b
+                in_tr[a] = False
+                target_clip[a] = -1
+                pending[a] = -1
+        if start:
+            b = pending[a]
+            p = pair_index[c, b]
+            pair[a], target_clip[a], in_tr[a] = p, b, True
+            tau[a] = p_t0[p] + phase[a] * period[c]
+            v0[a] = speed[a]
+            nb = natural[a, b]
+            v1[a] = min(max(cmd, nb * rate_lo), nb * rate_hi)
+            pending[a] = -1
+        position[a, 0] += speed[a] * dt * math.sin(heading[a])
+        position[a, 1] += speed[a] * dt * math.cos(heading[a])
+
+
+@njit(**_JIT)
+def _ramp(r0, r1, tau):
+    """The plan's C1 speed ramp (``timewarp.smooth_ramp(u, 0, 1, 0, 1)`` written out)."""
+    u = min(max((tau - r0) / (r1 - r0 if r1 > r0 else 1.0), 0.0), 1.0)
+    return u * u * (3.0 - 2.0 * u)
+
+
+@njit(**_JIT)
+def _reach(mk, mf, tau):
+    """The plan's distance factor ``m(tau)`` (piecewise constant)."""
+    c = 0
+    for i in range(mk.size):
+        if mk[i] <= tau:
+            c += 1
+    return mf[min(max(c - 1, 0), mf.size - 1)]
+
+
+@njit(**_JIT)
+def _bump_integral(u, w):
+    """:func:`mkmquad.animation.timewarp.bump_integral` at one ``u``."""
+    x = min(max(u / w, 0.0), 1.0)
+    lo = w * (x ** 3 - 0.5 * x ** 4)
+    mid = min(max(u - w, 0.0), 1.0 - 2 * w)
+    hi = 0.0
+    if u > 1.0 - w:
+        y = min(max((1.0 - u) / w, 0.0), 1.0)
+        hi = w * (0.5 - (y ** 3 - 0.5 * y ** 4))
+    return lo + mid + hi
+
+
+@njit(**_JIT)
+def warped_phase1(tau, knots, phases, w, rho, n, rate):
+    """:func:`mkmquad.animation.timewarp.warped_phase` at one plan time (``n`` knots)."""
+    if tau < knots[0] or n < 2:
+        return phases[0] + (tau - knots[0]) * rate
+    if tau > knots[n - 1]:
+        return phases[n - 1] + (tau - knots[n - 1]) * rate
+    s = 0
+    while s < n - 2 and knots[s + 1] <= tau:
+        s += 1
+    Lp = knots[s + 1] - knots[s]
+    u = min(max((tau - knots[s]) / Lp, 0.0), 1.0)
+    if w[s] > 0:
+        return phases[s] + rate * Lp * (u + (rho[s] - 1.0) * _bump_integral(u, w[s]))
+    return phases[s] + (phases[s + 1] - phases[s]) * u
+
+
+@njit(**_JIT)
+def _leg_state(a, c, phase, in_tr, target_clip, pair, tau, on, duty, period, p_bounds, p_stance, p_t0, p_t1,
+               sync_k, sync_p, sync_w, sync_r, sync_n, pha, phb, st, u):
+    """Each leg's phase in the current (and target) clip, stance, stance/swing progress; in a
+    transition the plan's support intervals time-warped onto each clip's own stance and
+    swing.  Returns ``(blend weight, body phase in A, body phase in B)``."""
+    ph = phase[a]
+    for i in range(4):
+        x = (ph - on[c, i]) % 1.0
+        d = duty[c, i]
+        st[i] = x < d
+        u[i] = x / d if st[i] else (x - d) / (1.0 - d)
+        pha[i] = ph
+        phb[i] = ph
+    if not in_tr[a]:
+        return 0.0, ph, ph
+    p = pair[a]
+    T = tau[a]
+    cb = target_clip[a]
+    K = p_bounds.shape[2]
+    for i in range(4):
+        cnt = 0
+        for k in range(K):
+            if p_bounds[p, i, k] <= T:
+                cnt += 1
+        k = min(max(cnt - 1, 0), K - 2)
+        b0, b1 = p_bounds[p, i, k], p_bounds[p, i, k + 1]
+        den = b1 - b0 if (math.isfinite(b1) and b1 > b0) else 1.0
+        uu = min(max((T - b0) / den, 0.0), 1.0)
+        kind = p_stance[p, i, k]
+        st[i], u[i] = kind, uu
+        for src in range(2):
+            cl = c if src == 0 else cb
+            o, dd = on[cl, i], duty[cl, i]
+            v = (o + uu * dd) % 1.0 if kind else (o + dd + uu * (1.0 - dd)) % 1.0
+            if src == 0:
+                pha[i] = v
+            else:
+                phb[i] = v
+    w = _smoothstep((T - p_t0[p]) / (p_t1[p] - p_t0[p]))
+    body_a = warped_phase1(T, sync_k[p, 0], sync_p[p, 0], sync_w[p, 0], sync_r[p, 0], sync_n[p, 0], 1.0 / period[c])
+    body_b = warped_phase1(T, sync_k[p, 1], sync_p[p, 1], sync_w[p, 1], sync_r[p, 1], sync_n[p, 1], 1.0 / period[cb])
+    return w, body_a % 1.0, body_b % 1.0
+
+
+@njit(**_JIT)
+def _phi(p1, p2, delta_p, log_eps):
+    if p1 >= p2:
+        return 1.0
+    if p1 < p2 - delta_p:
+        return 0.0
+    x = (p2 - p1) / delta_p
+    return math.exp(log_eps * x * x)
+
+
+@njit(**_JIT)
+def _weights(a, t, wts, prio, valid, order, col, loco_priority, l_parts, l_action, l_start, l_end, l_valid,
+             l_ptimes, l_pvals, delta_p, log_eps):
+    """Φ weights ``wts (1 + L, P)`` of one animal (:func:`mkmquad.animation.blend.blend_weights`
+    per part: actions by decreasing priority, ties in order, folded until a negligible one)."""
+    M = wts.shape[0]
+    L = M - 1
+    wts[:, :] = 0.0
+    wts[0, :] = 1.0
+    for pi in range(l_parts.size):
+        pt = l_parts[pi]
+        prio[0] = loco_priority[a, pt]
+        valid[0] = True
+        for l in range(L):
+            act = l_action[a, l]
+            active = act >= 0 and t >= l_start[a, l] and t < l_end[a, l]
+            prio[1 + l] = eval_keys1(l_ptimes[a, l, pi], l_pvals[a, l, pi], t)
+            valid[1 + l] = l_valid[a, l, pt] and active
+        # stable insertion sort by decreasing key (invalid ones last)
+        for m in range(M):
+            order[m] = m
+        for m in range(1, M):
+            j = m
+            while j > 0 and _key(prio, valid, order[j]) > _key(prio, valid, order[j - 1]):
+                order[j], order[j - 1] = order[j - 1], order[j]
+                j -= 1
+        top = _key(prio, valid, order[0])
+        if not math.isfinite(top):
+            top = 0.0
+        stopped = False
+        total = 0.0
+        for r in range(M):
+            m = order[r]
+            w = 0.0
+            if valid[m] and not stopped:
+                w = _phi(prio[m], top, delta_p, log_eps)
+                if w <= 0.0:
+                    stopped = True
+            col[m] = w
+            total += w
+        for m in range(M):
+            wts[m, pt] = col[m] / total if total > 0 else 0.0
+
+
+@njit(**_JIT)
+def _key(prio, valid, m):
+    return prio[m] if valid[m] else -math.inf
+
+
 # --------------------------------------------------------------------------- one group
 
 @njit(**_JIT)
-def pose_group(pos, bl, legtab, count, base, frames, parents, joints, part, legs, seg, bounds, totals, has_ph,
-               i_pelvis, i_bust, front,
-               clip, target_clip, tr, body_a, body_b, wtr, ph, phb, stance, u,
-               scale, heading, position,
-               wts, l_action, l_start, act_fps, n_loco, t,
-               gkind, gpar, grid, started,
-               contact, footprint, lift_xz, lift_y, clearance,
-               W, target, lowering, unreachable):
+def _place_world(Wa, X, E, nrm, legq, legs, k, heading, px, pz, J):
+    """World placement: yaw by the heading, uniform scale ``k``, on the root's path; the
+    extremities' clip positions ``E (4, 3)`` and the legs' plane normals ``nrm (4, 3, 3)``."""
+    ch, sh = math.cos(heading), math.sin(heading)
+    cc, ss = ch * k, sh * k
+    kk = math.sqrt(cc * cc + ss * ss)
+    for j in range(J):
+        x, y, z = X[j, 0], X[j, 1], X[j, 2]
+        Wa[j, 0] = cc * x + ss * z + px
+        Wa[j, 1] = kk * y
+        Wa[j, 2] = cc * z - ss * x + pz
+    kn = math.sqrt(ch * ch + sh * sh)
+    for i in range(4):
+        R = legs[i, 0]
+        x, y, z = legq[i, 0], legq[i, 1], legq[i, 2]
+        E[i, 0] = Wa[R, 0] + (cc * x + ss * z)
+        E[i, 1] = Wa[R, 1] + kk * y
+        E[i, 2] = Wa[R, 2] + (cc * z - ss * x)
+        for m in range(3):
+            x, y, z = legq[i, 5 + 3 * m], legq[i, 6 + 3 * m], legq[i, 7 + 3 * m]
+            nrm[i, m, 0] = ch * x + sh * z
+            nrm[i, m, 1] = kn * y
+            nrm[i, m, 2] = ch * z - sh * x
+
+
+@njit(**_JIT)
+def _posture(X, XB, B, moved, legq, qb, rows, ws, tb, clip, cb, body_a, body_b, wtr, pha, phb, wts, lay):
+    """Local posture of one animal: the body sampled at its clip phase (A -> B blended in bone
+    space in a transition), each leg's table row at its own phase, then the layers."""
+    pos, bl, legtab, count, base, frames, parents, joints, part = tb
+    l_action, l_start, act_fps, n_loco, t = lay
+    ra, wa = _row(count, base, clip, body_a * frames[clip])
+    _sample_body(X, pos, ra, wa, joints.size)
+    _sample_legs(legq, legtab, count, base, clip, frames, pha)
+    if cb >= 0:
+        rb, wb = _row(count, base, cb, body_b * frames[cb])
+        _blend_transition(X, XB, B, pos, bl, parents, joints, ra, wa, rb, wb, wtr)
+        _sample_legs(qb, legtab, count, base, cb, frames, phb)
+        for i in range(4):
+            for m in range(legq.shape[1]):
+                legq[i, m] += (qb[i, m] - legq[i, m]) * wtr
+    nl = l_action.size
+    if nl:
+        for l in range(nl):
+            act = l_action[l]
+            if act >= 0:
+                rows[l], ws[l] = _row(count, base, n_loco + act, max(t - l_start[l], 0.0) * act_fps[act])
+        _blend_layers(X, B, moved, pos, bl, legtab, legq, parents, joints, part, wts, rows, ws, nl)
+
+
+@njit(**_JIT)
+def pose_group(tb, sk, clock, plans, layers, place, terrain, out):
     """Pose the ``n`` animals of one template (herd.py's steps 4-8), one animal at a time.
 
-    Tables of the template: ``pos (N, J, 3)`` float32, ``bl (N, J)`` float32, ``legtab (N, 4,
-    14)``; per animal (first axis ``n``): clip state and leg phases from ``Herd._leg_state``,
-    ``wts (n, 1 + L, P)`` Φ weights, the terrain state (updated in place), and the outputs
-    ``W (n, J, 3)`` world positions, ``target (n, 4, 3)``, ``lowering (n, 2)``,
-    ``unreachable (n, 4)``.
+    Tuples (``Herd._pose_group`` builds them; per-animal arrays have the group's animals on
+    their first axis):
+
+    * ``tb``: the template's tables ``pos (N, J, 3)`` float32, ``bl (N, J)`` float32,
+      ``legtab (N, 4, 14)``, ``count, base`` per clip, ``frames`` per locomotion clip,
+      ``parents``, ``joints`` (parents first), ``part`` per joint;
+    * ``sk``: ``legs (4, 5)``, ``seg (4, 4)``, ``bounds (4, 4)``, ``totals (4,)``, ``has_ph``,
+      ``i_pelvis``, ``i_bust``, ``front``;
+    * ``clock``: ``clip, phase, in_tr, target_clip, pair, tau`` and the clips' ``on, duty, period``;
+    * ``plans``: ``p_bounds, p_stance, p_t0, p_t1`` and the synchronized body phase maps;
+    * ``layers``: priorities, windows, keys, ``delta_p, log_eps, act_fps, n_loco, t``;
+    * ``place``: ``scale, heading, position``;
+    * ``terrain``: the ground, ``started`` and the footprint state (updated in place);
+    * ``out``: ``W (n, J, 3)``, ``target (n, 4, 3)``, ``lowering (n, 2)``, ``unreachable (n, 4)``,
+      ``weights (n, 1 + L, P)``, ``body_phase (n, 2)``.
     """
-    n = clip.size
-    J = joints.size
-    nl = l_action.shape[1]
-    X = np.empty((J, 3))
-    XB = np.empty((J, 3))
-    B = np.empty((J, 3))
-    moved = np.zeros(J, dtype=np.bool_)
-    legq = np.empty((4, legtab.shape[2]))
-    qb = np.empty((4, legtab.shape[2]))
-    E = np.empty((4, 3))
-    nrm = np.empty((4, 3, 3))
-    tgt = np.empty((4, 3))
-    S = np.empty((2, 3))
-    F = np.empty((2, 3))
-    reach = np.empty(2)
-    tmp = np.empty(3)
-    rows = np.zeros(max(nl, 1), dtype=np.int64)
-    ws = np.zeros(max(nl, 1))
+    pos, bl, legtab, count, base, frames, parents, joints, part = tb
+    legs, seg, bounds, totals, has_ph, i_pelvis, i_bust, front = sk
+    clip, phase, in_tr, target_clip, pair, tau, on, duty, period = clock
+    p_bounds, p_stance, p_t0, p_t1, sync_k, sync_p, sync_w, sync_r, sync_n = plans
+    loco_priority, l_parts, l_action, l_start, l_end, l_valid, l_ptimes, l_pvals, delta_p, log_eps, act_fps, n_loco, t = layers
+    scale, heading, position = place
+    gkind, gpar, grid, started, contact, footprint, lift_xz, lift_y, clearance = terrain
+    W, target, lowering, unreachable, weights, body_phase = out
+    n, J, M = clip.size, joints.size, l_action.shape[1] + 1
+    X, XB, B = np.empty((J, 3)), np.empty((J, 3)), np.empty((J, 3))
+    moved = np.zeros(parents.size, dtype=np.bool_)
+    legq, qb = np.empty((4, legtab.shape[2])), np.empty((4, legtab.shape[2]))
+    E, nrm, tgt = np.empty((4, 3)), np.empty((4, 3, 3)), np.empty((4, 3))
+    S, F, reach, tmp = np.empty((2, 3)), np.empty((2, 3)), np.empty(2), np.empty(3)
+    rows, ws = np.zeros(M, dtype=np.int64), np.zeros(M)
+    pha, phb, st, u = np.empty(4), np.empty(4), np.empty(4, dtype=np.bool_), np.empty(4)
+    prio, valid, order, col = np.empty(M), np.empty(M, dtype=np.bool_), np.empty(M, dtype=np.int64), np.empty(M)
     for a in range(n):
         c = clip[a]
-        ra, wa = _row(count, base, c, body_a[a] * frames[c])
-        _sample_body(X, pos, ra, wa, J)
-        _sample_legs(legq, legtab, count, base, c, frames, ph[a])
-        if tr[a]:
-            cb = target_clip[a]
-            rb, wb = _row(count, base, cb, body_b[a] * frames[cb])
-            _blend_transition(X, XB, B, pos, bl, parents, joints, ra, wa, rb, wb, wtr[a])
-            _sample_legs(qb, legtab, count, base, cb, frames, phb[a])
-            for i in range(4):
-                for m in range(legq.shape[1]):
-                    legq[i, m] += (qb[i, m] - legq[i, m]) * wtr[a]
-        if nl:
-            for l in range(nl):
-                act = l_action[a, l]
-                if act >= 0:
-                    rows[l], ws[l] = _row(count, base, n_loco + act, max(t - l_start[a, l], 0.0) * act_fps[act])
-            _blend_layers(X, B, moved, pos, bl, legtab, legq, parents, joints, part, wts[a], rows, ws, nl)
-        # world placement: yaw by the heading, uniform scale, on the root's path
+        wtr, body_a, body_b = _leg_state(a, c, phase, in_tr, target_clip, pair, tau, on, duty, period, p_bounds,
+                                         p_stance, p_t0, p_t1, sync_k, sync_p, sync_w, sync_r, sync_n, pha, phb, st, u)
+        body_phase[a, 0], body_phase[a, 1] = body_a, (body_b if in_tr[a] else math.nan)
+        _weights(a, t, weights[a], prio, valid, order, col, loco_priority, l_parts, l_action, l_start, l_end,
+                 l_valid, l_ptimes, l_pvals, delta_p, log_eps)
+        _posture(X, XB, B, moved, legq, qb, rows, ws, tb, c, target_clip[a] if in_tr[a] else -1, body_a, body_b,
+                 wtr, pha, phb, weights[a], (l_action[a], l_start[a], act_fps, n_loco, t))
         k = scale[a]
-        ch, sh = math.cos(heading[a]), math.sin(heading[a])
-        cc, ss = ch * k, sh * k
-        kk = math.sqrt(cc * cc + ss * ss)
-        px, pz = position[a, 0], position[a, 1]
-        Wa = W[a]
-        for j in range(J):
-            x, y, z = X[j, 0], X[j, 1], X[j, 2]
-            Wa[j, 0] = cc * x + ss * z + px
-            Wa[j, 1] = kk * y
-            Wa[j, 2] = cc * z - ss * x + pz
-        kn = math.sqrt(ch * ch + sh * sh)
-        for i in range(4):
-            R = legs[i, 0]
-            x, y, z = legq[i, 0], legq[i, 1], legq[i, 2]
-            E[i, 0] = Wa[R, 0] + (cc * x + ss * z)
-            E[i, 1] = Wa[R, 1] + kk * y
-            E[i, 2] = Wa[R, 2] + (cc * z - ss * x)
-            for m in range(3):
-                x, y, z = legq[i, 5 + 3 * m], legq[i, 6 + 3 * m], legq[i, 7 + 3 * m]
-                nrm[i, m, 0] = ch * x + sh * z
-                nrm[i, m, 1] = kn * y
-                nrm[i, m, 2] = ch * z - sh * x
-        _feet(tgt, E, stance[a], u[a], started, contact[a], footprint[a], clearance[a], lift_xz[a], lift_y[a],
+        _place_world(W[a], X, E, nrm, legq, legs, k, heading[a], position[a, 0], position[a, 1], J)
+        _feet(tgt, E, st, u, started, contact[a], footprint[a], clearance[a], lift_xz[a], lift_y[a],
               gkind, gpar, grid)
-        _girdles(Wa, J, nrm, tgt, E, stance[a], k, legs, totals, i_pelvis, i_bust, front, lowering[a], S, F, reach)
-        _legs(Wa, nrm, tgt, legq[:, 3:5], stance[a], k, legs, seg, bounds, has_ph, unreachable[a], tmp)
-        for i in range(4):
-            for d in range(3):
-                target[a, i, d] = tgt[i, d]
+        _girdles(W[a], J, nrm, tgt, E, st, k, legs, totals, i_pelvis, i_bust, front, lowering[a], S, F, reach)
+        _legs(W[a], nrm, tgt, legq[:, 3:5], st, k, legs, seg, bounds, has_ph, unreachable[a], tmp)
+        target[a] = tgt

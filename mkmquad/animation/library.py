@@ -346,6 +346,11 @@ class Plan:
     knots_a, phase_a, knots_b, phase_b : ndarray
         Plan time -> unwrapped cycle phase of A (and B) at the start of each phase of the
         plan taken from that gait; extrapolated at the gait's own rate.
+    sync_a, sync_b : tuple of ndarray
+        ``(knots, phases, w, rho)`` of :func:`~mkmquad.animation.timewarp.phase_segments`:
+        the body phase of A (and B) while the two play together, through the same knots
+        (synchronized by support phases) but stretched per phase at the clip's natural rate
+        at every knot (no speed jump, §4.3).
     reach_knots, reach_factor : ndarray (M + 1,), (M,)
         Piecewise-constant factor ``m(tau) <= 1`` of the distance the body covers per plan
         second (``m x`` the plan's speed): the smallest, over the feet down at ``tau``, of
@@ -368,6 +373,8 @@ class Plan:
     phase_b: np.ndarray
     reach_knots: np.ndarray = None
     reach_factor: np.ndarray = None
+    sync_a: tuple = None
+    sync_b: tuple = None
 
 
 def _reach_factor(plan_bounds, plan_stance, ramp, a, b):
@@ -397,6 +404,7 @@ def _reach_factor(plan_bounds, plan_stance, ramp, a, b):
 
 
 def make_plan(a: Clip, b: Clip, fps: float = 1000.0) -> Plan:
+    from mkmquad.animation.timewarp import phase_segments
     from mkmquad.animation.transition import plan as plan_phases, transition
 
     tr = transition(a.automaton, a.speed, b.automaton, b.speed, fps, cycles_before=PLAN_BEFORE, ramp_cycles=1,
@@ -445,7 +453,8 @@ def make_plan(a: Clip, b: Clip, fps: float = 1000.0) -> Plan:
     nb = len(b.automaton.cycle)
     t_end = float(starts[len(ph) - nb])
     rk, rf = _reach_factor(bounds, stance, (t_start, t_ramp_end), a, b)
-    return Plan(tr, t_start, t_end, (t_start, t_ramp_end), bounds, stance, ka, pa, kb, pb, rk, rf)
+    return Plan(tr, t_start, t_end, (t_start, t_ramp_end), bounds, stance, ka, pa, kb, pb, rk, rf,
+                phase_segments(ka, pa, 1.0 / a.period), phase_segments(kb, pb, 1.0 / b.period))
 
 
 # --------------------------------------------------------------------------- library

@@ -196,12 +196,7 @@ class TimeWarp:
 
     def _B(self, u):
         """Integral of the bump ``b`` from 0 to ``u`` (u in [0, 1])."""
-        w = self.w
-        S = lambda x: x ** 3 - 0.5 * x ** 4  # noqa: E731  (integral of 3x² - 2x³)
-        lo = w * S(np.clip(u / w, 0.0, 1.0))
-        mid = np.clip(u - w, 0.0, 1.0 - 2 * w)
-        hi = w * (0.5 - S(np.clip((1.0 - u) / w, 0.0, 1.0)))
-        return lo + mid + np.where(u > 1.0 - w, hi, 0.0)
+        return bump_integral(u, self.w)
 
     def _b(self, u):
         w = self.w
@@ -407,3 +402,73 @@ def stretch_motion(nm, start: int, end: int, new_frames: int, *, tension: float 
     md["stretch"] = {"start": int(start), "end": int(end), "new_frames": int(new_frames),
                      "tension": float(tension), "bounded": bool(bounded)}
     return replace(nm, supports=new_sup, metadata=md, **tracks)
+
+
+# --------------------------------------------------------------------------- two clips in step
+
+def bump_integral(u, w):
+    """Integral from 0 to ``u`` (in [0, 1]) of :class:`TimeWarp`'s rate bump ``b`` (plateaus of
+    width ``1 - 2 w``, smoothstep ramps of width ``w``): 0 at 0, ``1 - w`` at 1."""
+    S = lambda x: x ** 3 - 0.5 * x ** 4  # noqa: E731  (integral of 3x² - 2x³)
+    u = np.asarray(u, dtype=np.float64)
+    lo = w * S(np.clip(u / w, 0.0, 1.0))
+    mid = np.clip(u - w, 0.0, 1.0 - 2 * w)
+    hi = w * (0.5 - S(np.clip((1.0 - u) / w, 0.0, 1.0)))
+    return lo + mid + np.where(u > 1.0 - w, hi, 0.0)
+
+
+def phase_segments(knots, phases, rate: float):
+    """A clip's cycle phase through support-phase knots, stretched per phase without a speed jump.
+
+    When two clips play together (a transition's body blend A -> B), each one's phase must be
+    at given values at the plan's phase boundaries (``knots`` -> ``phases``: the clips are
+    synchronized by support phases).  Between two knots the phase is stretched as
+    :class:`TimeWarp` stretches a phase (§4.3): its rate is the clip's natural ``rate`` at both
+    knots, ``rho x rate`` on a plateau in between, smoothstep ramps of width ``w`` -- so the
+    rate is continuous everywhere (C1 phase), positive, and the phase hits every knot exactly.
+    A linear map per segment would jump in rate at every knot.
+
+    Parameters
+    ----------
+    knots : array_like (K,)
+        Non-decreasing plan times (s); repeated knots are merged.
+    phases : array_like (K,)
+        Unwrapped cycle phase at each knot, non-decreasing.
+    rate : float
+        Natural phase rate of the clip (1 / period, cycles per second).
+
+    Returns
+    -------
+    knots, phases : ndarray (S + 1,)
+        Distinct knots and their phases.
+    w, rho : ndarray (S,)
+        Ramp width and plateau rate factor of each segment (``w = 0``: linear, for a segment
+        whose phase does not advance).
+    """
+    k = np.asarray(knots, dtype=np.float64)
+    p = np.asarray(phases, dtype=np.float64)
+    keep = np.concatenate([[True], np.diff(k) > 1e-12])
+    k, p = k[keep], p[keep]
+    Lp = np.diff(k)
+    q = np.diff(p) / rate / np.where(Lp > 0, Lp, 1.0)
+    w = np.where(q > 1e-9, np.minimum(0.25, 0.5 * q), 0.0)
+    rho = np.where(w > 0, 1.0 - (1.0 - q) / (1.0 - w), q)
+    return k, p, w, rho
+
+
+def warped_phase(t, knots, phases, w, rho, rate: float):
+    """Phase at plan times ``t`` of :func:`phase_segments`'s map; outside the knots at the
+    natural ``rate``."""
+    t = np.asarray(t, dtype=np.float64)
+    s = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, max(knots.size - 2, 0))
+    out = np.where(t < knots[0], phases[0] + (t - knots[0]) * rate, phases[-1] + (t - knots[-1]) * rate)
+    if knots.size < 2:
+        return out
+    Lp = knots[s + 1] - knots[s]
+    u = np.clip((t - knots[s]) / Lp, 0.0, 1.0)
+    ws, rs = w[s], rho[s]
+    safe = np.where(ws > 0, ws, 0.25)
+    warped = phases[s] + rate * Lp * (u + (rs - 1.0) * bump_integral(u, safe))
+    linear = phases[s] + (phases[s + 1] - phases[s]) * u
+    inside = np.where(ws > 0, warped, linear)
+    return np.where((t >= knots[0]) & (t <= knots[-1]), inside, out)
