@@ -29,7 +29,7 @@ _JIT = dict(cache=True, nogil=True, error_model="numpy")
 
 #: ground kinds of :func:`ground_params`
 FLAT, SLOPE, STEPS, HEIGHTMAP = 0, 1, 2, 3
-#: ``PARTS.index("LF")``: parts before it are the body's, from it the legs'
+#: ``JOINT_PARTS.index("LF")``: parts before it are the body's, from it the legs'
 FIRST_LEG_PART = 5
 
 
