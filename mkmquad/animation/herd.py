@@ -186,8 +186,14 @@ class _Group:
         self.front = np.flatnonzero(tpl.front)
         self.part = np.asarray(tpl.part, dtype=np.int64)
         frames = np.array([c.cycle[1] - c.cycle[0] for c in lib.clips], dtype=np.float64)
+        # bit p: body part p on the joint's path from the root (a layer on p moves the joint)
+        closure = np.zeros(tpl.parents.size, dtype=np.int64)
+        for j in self.all_joints:
+            par = self.parents[j]
+            own = (1 << int(self.part[j])) if self.part[j] < kernels.FIRST_LEG_PART else 0
+            closure[j] = own | (closure[par] if par >= 0 else 0)
         self.kernel_tables = (self.positions, self.bone_lengths, self.legtab, self.count.astype(np.int64),
-                              self.base.astype(np.int64), frames, self.parents, self.all_joints, self.part)
+                              self.base.astype(np.int64), frames, self.parents, self.all_joints, self.part, closure)
         self.kernel_skeleton = (self.legs, self.seg, self.bounds, self.totals, self.has_ph, int(self.i_pelvis),
                                 int(self.i_bust), self.front.astype(np.int64))
 

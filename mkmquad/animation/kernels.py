@@ -106,13 +106,15 @@ def place1(out, o0, o1, o2, t0, t1, t2, n0, n1, n2, a, b):
     intersection of spheres ``(o, a)``, ``(o + t, b)`` and the half-plane of normal ``n``."""
     d = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
     if d > 0:
-        u0, u1, u2 = t0 / d, t1 / d, t2 / d
+        inv = 1.0 / d
+        u0, u1, u2 = t0 * inv, t1 * inv, t2 * inv
     else:
         u0, u1, u2 = 0.0, -1.0, 0.0
     v0, v1, v2 = n1 * u2 - n2 * u1, n2 * u0 - n0 * u2, n0 * u1 - n1 * u0
     vn = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
     if vn > 1e-9:
-        v0, v1, v2 = v0 / vn, v1 / vn, v2 / vn
+        inv = 1.0 / vn
+        v0, v1, v2 = v0 * inv, v1 * inv, v2 * inv
     else:
         # the plane contains the segment (only off the source morphology): any perpendicular
         if abs(u0) < 0.9:
@@ -178,70 +180,55 @@ def _blend_transition(X, XB, B, pos, bl, parents, joints, row_a, w_a, row_b, w_b
 
 
 @njit(**_JIT)
-def _chain(X, B, parents, joints, moved):
-    """``X`` rebuilt from bones ``B`` at the ``moved`` ``joints`` (parents first)."""
-    for q in range(joints.size):
-        j = joints[q]
-        if not moved[j]:
-            continue
-        p = parents[j]
-        for d in range(3):
-            X[j, d] = B[j, d] + (X[p, d] if p >= 0 else 0.0)
-
-
-@njit(**_JIT)
-def _blend_layers(X, B, moved, pos, bl, legtab, legq, parents, joints, part, wts, rows, ws, nl):
+def _blend_layers(X, B, pos, bl, legtab, legq, parents, joints, part, closure, wts, rows, ws, nl):
     """Φ-weighted layers: body bones of the parts a layer touches (and the joints below them)
     rebuilt from the weighted bones and lengths; the legs' quantities weighted alike.
-    ``wts (1 + L, P)``: locomotion then layer weights; ``rows, ws (L,)``: layer table rows."""
-    any_w = False
-    for l in range(nl):
-        for pt in range(wts.shape[1]):
-            if wts[1 + l, pt] > 0:
-                any_w = True
-    if not any_w:
-        return
-    for q in range(joints.size):
-        j = joints[q]
-        p = parents[j]
-        pt = part[j]
-        touched = False
-        if pt < FIRST_LEG_PART:
-            for l in range(nl):
-                if wts[1 + l, pt] > 0:
-                    touched = True
-        moved[j] = touched or (p >= 0 and moved[p])
-        if not moved[j]:
-            continue
-        w0 = wts[0, pt]
-        ln = 0.0
-        for d in range(3):
-            bo = X[j, d] - (X[p, d] if p >= 0 else 0.0)
-            ln += bo * bo
-            B[j, d] = w0 * bo
-        ell = w0 * math.sqrt(ln)
+    ``wts (1 + L, P)``: locomotion then layer weights; ``rows, ws (L,)``: layer table rows;
+    ``closure (J,)``: bit ``p`` set where body part ``p`` is on the joint's path from the root."""
+    touched = 0
+    for pt in range(FIRST_LEG_PART):
         for l in range(nl):
-            wl = wts[1 + l, pt]
-            if wl == 0.0:
+            if wts[1 + l, pt] > 0:
+                touched |= 1 << pt
+    if touched:
+        for q in range(joints.size):
+            j = joints[q]
+            if not (closure[j] & touched):
                 continue
-            r, wr = rows[l], ws[l]
+            p = parents[j]
+            pt = part[j]
+            w0 = wts[0, pt]
+            ln = 0.0
             for d in range(3):
-                s0 = np.float64(pos[r, j, d])
-                sj = s0 + (np.float64(pos[r + 1, j, d]) - s0) * wr
-                sp = 0.0
-                if p >= 0:
-                    s0 = np.float64(pos[r, p, d])
-                    sp = s0 + (np.float64(pos[r + 1, p, d]) - s0) * wr
-                B[j, d] += wl * (sj - sp)
-            b0 = np.float64(bl[r, j])
-            ell += wl * (b0 + (np.float64(bl[r + 1, j]) - b0) * wr)
-        nb = math.sqrt(B[j, 0] ** 2 + B[j, 1] ** 2 + B[j, 2] ** 2)
-        if p >= 0 and nb > 0:
-            for d in range(3):
-                B[j, d] = B[j, d] / nb * ell
-    _chain(X, B, parents, joints, moved)
-    for q in range(joints.size):
-        moved[joints[q]] = False
+                bo = X[j, d] - (X[p, d] if p >= 0 else 0.0)
+                ln += bo * bo
+                B[j, d] = w0 * bo
+            ell = w0 * math.sqrt(ln)
+            for l in range(nl):
+                wl = wts[1 + l, pt]
+                if wl == 0.0:
+                    continue
+                r, wr = rows[l], ws[l]
+                for d in range(3):
+                    s0 = np.float64(pos[r, j, d])
+                    sj = s0 + (np.float64(pos[r + 1, j, d]) - s0) * wr
+                    sp = 0.0
+                    if p >= 0:
+                        s0 = np.float64(pos[r, p, d])
+                        sp = s0 + (np.float64(pos[r + 1, p, d]) - s0) * wr
+                    B[j, d] += wl * (sj - sp)
+                b0 = np.float64(bl[r, j])
+                ell += wl * (b0 + (np.float64(bl[r + 1, j]) - b0) * wr)
+            nb = math.sqrt(B[j, 0] ** 2 + B[j, 1] ** 2 + B[j, 2] ** 2)
+            if p >= 0 and nb > 0:
+                for d in range(3):
+                    B[j, d] = B[j, d] / nb * ell
+        for q in range(joints.size):        # parents first: each moved joint on its parent
+            j = joints[q]
+            if closure[j] & touched:
+                p = parents[j]
+                for d in range(3):
+                    X[j, d] = B[j, d] + (X[p, d] if p >= 0 else 0.0)
     for i in range(4):
         pt = FIRST_LEG_PART + i
         lw = 0.0
@@ -318,6 +305,8 @@ def _front_turn(ang5, ax0, ax2, hu0, hu2, S, F, reach, down):
     """
     best = ang5
     for i in range(2):
+        if not down[i]:
+            continue                         # a foot in swing never asks for a turn
         s1, s2 = S[i, 0] * hu0 + S[i, 2] * hu2, S[i, 1]
         a_s = S[i, 0] * ax0 + S[i, 2] * ax2
         p1, p2 = F[i, 0] * hu0 + F[i, 2] * hu2, F[i, 1]
@@ -331,7 +320,7 @@ def _front_turn(ang5, ax0, ax2, hu0, hu2, S, F, reach, down):
         psi, beta = math.atan2(p2, p1), math.acos(min(max(kappa, -1.0), 1.0))
         phi5 = math.atan2(s2, s1) + ang5
         inside = math.cos(phi5 - psi) >= kappa
-        if down[i] and not inside:
+        if not inside:
             dec = (phi5 - (psi + beta)) % (2.0 * math.pi)
             best = min(best, ang5 - dec)
     return best
@@ -702,10 +691,10 @@ def _place_world(Wa, X, E, nrm, legq, legs, k, heading, px, pz, J):
 
 
 @njit(**_JIT)
-def _posture(X, XB, B, moved, legq, qb, rows, ws, tb, clip, cb, body_a, body_b, wtr, pha, phb, wts, lay):
+def _posture(X, XB, B, legq, qb, rows, ws, tb, clip, cb, body_a, body_b, wtr, pha, phb, wts, lay):
     """Local posture of one animal: the body sampled at its clip phase (A -> B blended in bone
     space in a transition), each leg's table row at its own phase, then the layers."""
-    pos, bl, legtab, count, base, frames, parents, joints, part = tb
+    pos, bl, legtab, count, base, frames, parents, joints, part, closure = tb
     l_action, l_start, act_fps, n_loco, t = lay
     ra, wa = _row(count, base, clip, body_a * frames[clip])
     _sample_body(X, pos, ra, wa, joints.size)
@@ -723,7 +712,7 @@ def _posture(X, XB, B, moved, legq, qb, rows, ws, tb, clip, cb, body_a, body_b, 
             act = l_action[l]
             if act >= 0:
                 rows[l], ws[l] = _row(count, base, n_loco + act, max(t - l_start[l], 0.0) * act_fps[act])
-        _blend_layers(X, B, moved, pos, bl, legtab, legq, parents, joints, part, wts, rows, ws, nl)
+        _blend_layers(X, B, pos, bl, legtab, legq, parents, joints, part, closure, wts, rows, ws, nl)
 
 
 @njit(**_JIT)
@@ -735,7 +724,8 @@ def pose_group(tb, sk, clock, plans, layers, place, terrain, out):
 
     * ``tb``: the template's tables ``pos (N, J, 3)`` float32, ``bl (N, J)`` float32,
       ``legtab (N, 4, 14)``, ``count, base`` per clip, ``frames`` per locomotion clip,
-      ``parents``, ``joints`` (parents first), ``part`` per joint;
+      ``parents``, ``joints`` (parents first), ``part`` per joint and its ``closure`` (bit ``p``:
+      body part ``p`` on the path from the root);
     * ``sk``: ``legs (4, 5)``, ``seg (4, 4)``, ``bounds (4, 4)``, ``totals (4,)``, ``has_ph``,
       ``i_pelvis``, ``i_bust``, ``front``;
     * ``clock``: ``clip, phase, in_tr, target_clip, pair, tau`` and the clips' ``on, duty, period``;
@@ -746,7 +736,7 @@ def pose_group(tb, sk, clock, plans, layers, place, terrain, out):
     * ``out``: ``W (n, J, 3)``, ``target (n, 4, 3)``, ``lowering (n, 2)``, ``unreachable (n, 4)``,
       ``weights (n, 1 + L, P)``, ``body_phase (n, 2)``.
     """
-    pos, bl, legtab, count, base, frames, parents, joints, part = tb
+    pos, bl, legtab, count, base, frames, parents, joints, part, closure = tb
     legs, seg, bounds, totals, has_ph, i_pelvis, i_bust, front = sk
     clip, phase, in_tr, target_clip, pair, tau, on, duty, period = clock
     p_bounds, p_stance, p_t0, p_t1, sync_k, sync_p, sync_w, sync_r, sync_n = plans
@@ -756,7 +746,6 @@ def pose_group(tb, sk, clock, plans, layers, place, terrain, out):
     W, target, lowering, unreachable, weights, body_phase = out
     n, J, M = clip.size, joints.size, l_action.shape[1] + 1
     X, XB, B = np.empty((J, 3)), np.empty((J, 3)), np.empty((J, 3))
-    moved = np.zeros(parents.size, dtype=np.bool_)
     legq, qb = np.empty((4, legtab.shape[2])), np.empty((4, legtab.shape[2]))
     E, nrm, tgt = np.empty((4, 3)), np.empty((4, 3, 3)), np.empty((4, 3))
     S, F, reach, tmp = np.empty((2, 3)), np.empty((2, 3)), np.empty(2), np.empty(3)
@@ -770,7 +759,7 @@ def pose_group(tb, sk, clock, plans, layers, place, terrain, out):
         body_phase[a, 0], body_phase[a, 1] = body_a, (body_b if in_tr[a] else math.nan)
         _weights(a, t, weights[a], prio, valid, order, col, loco_priority, l_parts, l_action, l_start, l_end,
                  l_valid, l_ptimes, l_pvals, delta_p, log_eps)
-        _posture(X, XB, B, moved, legq, qb, rows, ws, tb, c, target_clip[a] if in_tr[a] else -1, body_a, body_b,
+        _posture(X, XB, B, legq, qb, rows, ws, tb, c, target_clip[a] if in_tr[a] else -1, body_a, body_b,
                  wtr, pha, phb, weights[a], (l_action[a], l_start[a], act_fps, n_loco, t))
         k = scale[a]
         _place_world(W[a], X, E, nrm, legq, legs, k, heading[a], position[a, 0], position[a, 1], J)
