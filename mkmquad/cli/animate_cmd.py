@@ -17,14 +17,20 @@ from mkmquad.cli.common import show
 @click.option("--format", "fmt", type=click.Choice(["bvh", "npz", "none"]), default="bvh", show_default=True,
               help="bvh: one file per animal on its own skeleton; npz: one herd.npz; none: summary only "
                    "(benchmarks).")
+@click.option("--timing/--no-timing", default=True, show_default=True,
+              help="Write the measured timing.step_ms_per_frame (wall time) into summary.json; "
+                   "--no-timing writes null there, so that the whole OUTDIR is byte-identical between runs "
+                   "(the figure is still printed).")
 @click.option("--json", "as_json", is_flag=True, help="Print summary.json on stdout too.")
-def animate(scene, outdir, fmt, as_json):
+def animate(scene, outdir, fmt, timing, as_json):
     """Run a scene: gait selection by speed, transitions, blending by priority, terrain and
     analytic reconstruction on each animal's morphology (docs/animation.md, "Runtime").
 
     The scene format is in docs/cli.md ("Scene file"). A progress bar goes to stderr when
     it is a terminal. timing.step_ms_per_frame in summary.json is the wall time inside the
-    runtime's per-frame step (pin the process to one core to compare runs: taskset -c 0).
+    runtime's per-frame step (pin the process to one core to compare runs: taskset -c 0);
+    it is the one value of OUTDIR that differs between two runs of a scene (--no-timing:
+    none does).
 
     \b
     Example:
@@ -40,5 +46,5 @@ def animate(scene, outdir, fmt, as_json):
             bar = stack.enter_context(click.progressbar(length=n_frames, label="animate", file=sys.stderr))
             return bar.update
 
-        result = command.run(scene, outdir, fmt=fmt, progress=progress)
+        result = command.run(scene, outdir, fmt=fmt, timing=timing, progress=progress)
     show(result, as_json, messages=True)

@@ -97,6 +97,21 @@ def test_same_scene_same_bytes(tmp_path, clips_dir, run_cli):
         assert len(runs[0]) == (6 + 1 if fmt == "bvh" else 2)
 
 
+def test_no_timing_makes_every_byte_identical(tmp_path, clips_dir, run_cli):
+    """``--no-timing``: the wall-clock figure is not written, and nothing else varies."""
+    sc = scene(tmp_path, clips_dir, BASE + "[herd]\ncount = 3\nseed = 4\nscale = [0.8, 1.2]\nspread = 4.0\n")
+    for fmt in ("bvh", "npz", "none"):
+        runs = []
+        for k in range(2):
+            out = tmp_path / f"{fmt}{k}"
+            r = run_cli("animate", sc, "-o", out, "--format", fmt, "--no-timing")
+            assert r.exit_code == 0, r.stderr
+            runs.append({f: (out / f).read_bytes() for f in sorted(os.listdir(out))})
+        assert runs[0] == runs[1], fmt
+        doc = json.loads(runs[0]["summary.json"])
+        assert doc["timing"]["step_ms_per_frame"] is None and doc["timing"]["frames"] > 0
+
+
 BAD = {
     "unknown key": (BASE.replace("fps = 30", "fps = 30\nspeed_of_light = 3"), "speed_of_light"),
     "unknown animal key": (BASE.replace('name = "tiny"', 'name = "tiny"\nwings = 2'), "wings"),
