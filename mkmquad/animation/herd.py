@@ -85,8 +85,8 @@ class AnimalSpec:
     scale : float
     position : (float, float)
         ``x, z`` at t = 0.
-    heading : float
-        Degrees about +Y, 0 = +Z.
+    heading : float or list of (time, degrees)
+        Degrees about +Y, 0 = +Z: constant, or piecewise-linear keys (the animal turns).
     speed : list of (time, m/s)
     layers : list of LayerSpec
     priority : dict
@@ -132,6 +132,13 @@ def _keys_table(keys_list, width: int | None = None):
             v.append(v[-1])
         times[n], vals[n] = t, v
     return times, vals
+
+
+def _heading_keys(heading):
+    """``[(time, radians)]`` keys of a heading: degrees, constant or ``[(time, degrees), ...]``."""
+    if np.isscalar(heading):
+        return [(0.0, float(np.radians(float(heading))))]
+    return [(float(t), float(np.radians(float(d)))) for t, d in heading]
 
 
 def _eval_keys(times, vals, t):
@@ -253,7 +260,8 @@ class Herd:
         self.scale = np.array([float(s.scale) for s in specs])
         if not np.all(np.isfinite(self.scale) & (self.scale > 0)):
             raise ValidationError("herd: scale must be positive")
-        self.heading = np.radians([float(s.heading) for s in specs])
+        self.head_times, self.head_vals = _keys_table([_heading_keys(s.heading) for s in specs])
+        self.heading = _eval_keys(self.head_times, self.head_vals, 0.0)
         self.position = np.array([[float(s.position[0]), float(s.position[1])] for s in specs])
         self.cmd_times, self.cmd_vals = _keys_table([s.speed for s in specs])
         # natural speeds (A, C) and clip timing tables
@@ -435,7 +443,7 @@ class Herd:
             RATE_RANGE[0], RATE_RANGE[1], HYSTERESIS, ACCELERATION,
             self.pair_index, self.p_t0, self.p_t1, self.p_r0, self.p_r1, self.p_mk, self.p_mf,
             self.in_transition, self.clip, self.pending, self.target_clip, self.pair, self.phase, self.speed,
-            self.tau, self.rho, self.v0, self.v1, self.position, self.heading)
+            self.tau, self.rho, self.v0, self.v1, self.position, self.head_times, self.head_vals, self.heading)
 
     def _pose_group(self, g: _Group):
         """Pose one template's animals (steps 4-8):

@@ -449,13 +449,15 @@ def _smoothstep(u):
 @njit(**_JIT)
 def advance(dt, t, cmd_times, cmd_vals, natural, period, leg_length, rate_lo, rate_hi, hysteresis, acceleration,
             pair_index, p_t0, p_t1, p_r0, p_r1, p_mk, p_mf,
-            in_tr, clip, pending, target_clip, pair, phase, speed, tau, rho, v0, v1, position, heading):
+            in_tr, clip, pending, target_clip, pair, phase, speed, tau, rho, v0, v1, position, head_times,
+            head_vals, heading):
     """Steps 1-3 of a herd step for every animal, in place on the clock state: speed command,
     gait selection with hysteresis, steady clocks, running and starting transitions, the
-    root's path (``Herd._advance``'s rules, animal by animal)."""
+    heading (its keys at ``t``) and the root's path along it."""
     A, C = natural.shape
     for a in range(A):
         cmd = eval_keys1(cmd_times[a], cmd_vals[a], t)
+        heading[a] = eval_keys1(head_times[a], head_vals[a], t)
         steady = not in_tr[a]
         c = clip[a]
         best, best_key, best_cost, cur = 0, math.inf, math.inf, math.inf

@@ -279,7 +279,9 @@ def _animal(path, base, i, an, ctx) -> dict:
     if not (isinstance(pos, list) and len(pos) == 2):
         _fail(path, f"{w}.position", "[x, z]", repr(pos))
     pos = (_number(path, f"{w}.position[0]", pos[0]), _number(path, f"{w}.position[1]", pos[1]))
-    heading = _number(path, f"{w}.heading", an.get("heading", 0.0))
+    hv = an.get("heading", 0.0)
+    # degrees, or [[time, degrees], ...] keys: the animal turns (linear between the keys)
+    heading = _keys_list(path, f"{w}.heading", hv) if isinstance(hv, list) else _number(path, f"{w}.heading", hv)
     if "speed" not in an:
         _fail(path, f"{w}.speed", "[[time, m/s], ...]", "nothing")
     speed = _keys_list(path, f"{w}.speed", an["speed"])

@@ -99,7 +99,8 @@ def test_same_scene_same_bytes(tmp_path, clips_dir, run_cli):
 
 def test_no_timing_makes_every_byte_identical(tmp_path, clips_dir, run_cli):
     """``--no-timing``: the wall-clock figure is not written, and nothing else varies."""
-    sc = scene(tmp_path, clips_dir, BASE + "[herd]\ncount = 3\nseed = 4\nscale = [0.8, 1.2]\nspread = 4.0\n")
+    turning = BASE.replace("position = [1.0, 0.0]", "position = [1.0, 0.0]\nheading = [[0.0, 10.0], [2.0, 60.0]]")
+    sc = scene(tmp_path, clips_dir, turning + "[herd]\ncount = 3\nseed = 4\nscale = [0.8, 1.2]\nspread = 4.0\n")
     for fmt in ("bvh", "npz", "none"):
         runs = []
         for k in range(2):
@@ -121,6 +122,8 @@ BAD = {
     "rig mismatch": (BASE.replace('name = "tiny"', 'name = "tiny"\nmorphology = "CLIPS/dog_pace_nophalanx.s4d"'),
                      "morphology"),
     "heightmap with NaN": (BASE.replace("slope = 5.0", 'heightmap = "hole.npz"'), "heightmap"),
+    "heading keys out of order": (BASE.replace('position = [1.0, 0.0]', 'position = [1.0, 0.0]\nheading = [[1.0, 0.0], [0.5, 90.0]]'),
+                                  "heading[1][0]"),
 }
 
 
