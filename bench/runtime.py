@@ -8,9 +8,11 @@ dog clips of ``sample_motions/scenes/clips`` (walk, trot, rotary gallop) as the 
 speed commands alternating between a walk and a trot every 10 s with random offsets (so about
 a fifth of the animals are in a transition at any time: the measured fraction is printed),
 terrain on (the ``hill.heightmap`` heightmap, bilinear), one look layer per animal (head priority
-3 over the locomotion's 2).  Each run warms up for 120 frames, then times ``frames`` steps
-of 1/60 s (wall clock, ``time.perf_counter``); the process is pinned to one CPU and BLAS /
-OpenMP pools to one thread before numpy is imported.
+3 over the locomotion's 2).  Each run warms up for 120 frames (the first run on a machine
+also compiles the runtime's numba kernels, then cached), then times ``frames`` steps of
+1/60 s, both in CPU time of the process (``time.process_time``: what other processes on a
+shared machine disturb least) and wall clock (``time.perf_counter``); the process is pinned
+to one CPU and BLAS / OpenMP / numba pools to one thread before numpy is imported.
 
 Memory per animal: the bytes of the herd's per-animal state arrays divided by A (the clip
 tables, shared by every animal of a morphology, are given apart).
@@ -20,7 +22,7 @@ from __future__ import annotations
 
 import os
 
-for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ[_v] = "1"
 
 import argparse  # noqa: E402
@@ -29,9 +31,15 @@ import platform  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
+from machine import cpu_name  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 CLIPS = ROOT / "sample_motions" / "scenes" / "clips"
+
+
+def _numba_version() -> str:
+    import numba
+    return numba.__version__
 
 
 def pin_one_core() -> str:
@@ -100,17 +108,18 @@ def measure(A: int, frames: int) -> dict:
     herd.step(0.0)
     for _ in range(120):
         herd.step(1.0 / 60.0)
-    times = np.empty(frames)
+    wall = np.empty(frames)
+    cpu = np.empty(frames)
     trans = np.empty(frames)
     for f in range(frames):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         herd.step(1.0 / 60.0)
-        times[f] = time.perf_counter() - t0
+        wall[f], cpu[f] = time.perf_counter() - t0, time.process_time() - c0
         trans[f] = herd.in_transition.mean()
     per, shared = state_bytes(herd)
-    return {"A": A, "J": herd.J, "ms_mean": 1000 * times.mean(), "ms_median": 1000 * np.median(times),
-            "us_per_animal": 1e6 * times.mean() / A, "transition": float(trans.mean()),
-            "bytes_per_animal": per / A, "shared_bytes": shared}
+    return {"A": A, "J": herd.J, "cpu_ms": 1000 * cpu.mean(), "ms_mean": 1000 * wall.mean(),
+            "ms_median": 1000 * np.median(wall), "us_per_animal": 1e6 * cpu.mean() / A,
+            "transition": float(trans.mean()), "bytes_per_animal": per / A, "shared_bytes": shared}
 
 
 def main():
@@ -125,15 +134,20 @@ def main():
             for a in args.animals.split(",")]
     load1 = os.getloadavg()
     lines = ["# Runtime speed (bench/runtime.py)", "",
-             f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, {pinned}; python "
-             f"{platform.python_version()}, numpy {np.__version__}; load average before / after "
+             f"{cpu_name()} ({platform.machine()}), {os.cpu_count()} CPUs, {pinned}; python "
+             f"{platform.python_version()}, numpy {np.__version__}, numba {_numba_version()}; load average before / after "
              f"{load0[0]:.2f} / {load1[0]:.2f} (1 min) -- other processes shared the cores, so these "
              "are upper bounds.", "",
-             "| animals | joints | ms per frame (mean) | median | µs per animal | in transition | state bytes per animal | shared tables |",
-             "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+             "| animals | joints | CPU ms per frame | wall ms per frame (mean) | wall median | CPU µs per animal "
+             "| in transition | state bytes per animal | shared tables |",
+             "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for r in rows:
-        lines.append(f"| {r['A']:,} | {r['J']} | {r['ms_mean']:.2f} | {r['ms_median']:.2f} | {r['us_per_animal']:.1f} | "
-                     f"{100 * r['transition']:.0f} % | {r['bytes_per_animal']:.0f} | {r['shared_bytes'] / 1e6:.2f} MB |")
+        lines.append(f"| {r['A']:,} | {r['J']} | {r['cpu_ms']:.3f} | {r['ms_mean']:.3f} | {r['ms_median']:.3f} | "
+                     f"{r['us_per_animal']:.2f} | {100 * r['transition']:.0f} % | {r['bytes_per_animal']:.0f} | "
+                     f"{r['shared_bytes'] / 1e6:.2f} MB |")
+    lines += ["", f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by `python bench/runtime.py`. "
+              "Goal (issue 12): 10,000 animals <= 16.7 ms per frame on one core, one animal <= 1 ms; "
+              "ozz-animation (C++, SIMD) reference: 54 ms per frame for 10,000."]
     text = "\n".join(lines) + "\n"
     print(text)
     out = pathlib.Path(args.out)

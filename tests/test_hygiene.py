@@ -19,14 +19,13 @@ from tests.conftest import ROOT
 PACKAGE = ROOT / "mkmquad"
 MAX_LINES = 80
 
-#: module path -> functions allowed over MAX_LINES for now (analysis/ and normalized/decode.py,
-#: still to split).  Remove an entry when it is split.
+#: module path -> functions allowed over MAX_LINES for now (analysis/, still to split).
+#: Remove an entry when it is split.
 LONG_ALLOWED = {
     "mkmquad/analysis/anatomy.py": {"classify_anatomy"},
     "mkmquad/analysis/pattern.py": {"classify_pattern"},
     "mkmquad/analysis/stance.py": {"_liftoff_trim", "belt_velocity", "detect"},
     "mkmquad/analysis/supports.py": {"detect_flat", "isolated_supports"},
-    "mkmquad/normalized/decode.py": {"constrain"},
 }
 
 

@@ -53,6 +53,7 @@ from mkmquad.core.geometry import norm, place, plane_normal_or, segment_frame, u
 from mkmquad.errors import ValidationError
 from mkmquad.normalized.decode import LOWER_SMOOTH_S, decode, fit_triangle
 from mkmquad.normalized.model import Morphology, role_key
+from mkmquad.normalized.reach import girdle_drop, highest_top, interval_means, support_intervals
 
 #: passes of the pelvis lowering for fore feet out of the front's reach (secant steps on
 #: what is still missing; a few suffice on a step)
@@ -263,23 +264,15 @@ def _footprints(E, c, ground, flat_ground):
         The footprint's clearance above the terrain in support, NaN in swing.
     """
     Bn, F, _ = c.shape
-    label, prev_end, next_start = _phase_tables(c)
-    K = F + 1                                                  # labels 0..F per column
-    col = (np.arange(Bn)[:, None, None] * 4 + np.arange(4)[None, None, :])
-    gid = np.broadcast_to(col * K, label.shape) + label        # global phase ids
-    size = Bn * 4 * K
-    w = c.reshape(-1).astype(np.float64)
-    g = gid.reshape(-1)
-    cnt = np.bincount(g, weights=w, minlength=size)
-    safe = np.where(cnt > 0, cnt, 1.0)
-    mean = np.stack([np.bincount(g, weights=w * E[..., k].reshape(-1), minlength=size) / safe for k in range(3)], -1)
-    clear = mean[:, 1] - flat_ground
-    fp = mean.copy()
-    has = cnt > 0
-    fp[has, 1] = ground(mean[has, 0], mean[has, 2]) + clear[has]
+    _, prev_end, next_start = _phase_tables(c)
+    # the mean extremity over each support phase, on every frame of it (normalized.reach)
+    start, end = support_intervals(np.moveaxis(c, 1, 0))
+    mean = np.moveaxis(interval_means(np.moveaxis(E, 1, 0), start, end), 0, 1)     # (B, F, 4, 3)
+    clear = np.where(c, mean[..., 1] - flat_ground, 0.0)                           # (B, F, 4)
+    fp_at = mean.copy()
+    fp_at[..., 1] = np.where(c, ground(mean[..., 0], mean[..., 2]) + clear, mean[..., 1])
     # Offset of the target from the decoded extremity at the first and last frame of a
     # phase (pinned: the same footprint throughout it).
-    fp_at = fp[gid]                                            # (B, F, 4, 3)
     delta_in = fp_at - E
     t = np.arange(F)[None, :, None]
     bidx = np.arange(Bn)[:, None, None]
@@ -299,13 +292,13 @@ def _footprints(E, c, ground, flat_ground):
     delta_sw = np.where(none[..., None], 0.0, delta_sw)
     target = np.where(c[..., None], fp_at, E + delta_sw)
     # Swing: never below the terrain plus the smaller clearance of the two phases around.
-    c_prev = clear[gid[bidx, pe, fidx]]
-    c_next = clear[np.where(has_next, gid[bidx, ns, fidx], 0)]
+    c_prev = clear[bidx, pe, fidx]
+    c_next = clear[bidx, ns, fidx]
     floor_c = np.where(has_prev & has_next, np.minimum(c_prev, c_next), np.where(has_prev, c_prev, c_next))
     floor_c = np.where(has_prev | has_next, floor_c, 0.0)
     floor = ground(target[..., 0], target[..., 2]) + floor_c
     target[..., 1] = np.where(c, target[..., 1], np.maximum(target[..., 1], floor))
-    return target, np.where(c, clear[gid], np.nan)
+    return target, np.where(c, clear, np.nan)
 
 
 def _smooth_drop(drop, win):
@@ -315,15 +308,6 @@ def _smooth_drop(drop, win):
     k = 2 * win + 1
     return uniform_filter1d(maximum_filter1d(drop, size=k, axis=1, mode="nearest"), size=k, axis=1,
                             mode="nearest")
-
-
-def _allowed_root_y(R, target, c, totals, cols):
-    """Highest y of each leg root from which its footprint is reachable (inf: no limit),
-    and the support frames whose footprint is horizontally out of reach."""
-    dxz = np.hypot(R[..., 0] - target[:, :, cols, 0], R[..., 2] - target[:, :, cols, 2])
-    ok = c[:, :, cols] & (dxz < totals[cols])
-    h = target[:, :, cols, 1] + np.sqrt(np.maximum(totals[cols] ** 2 - dxz ** 2, 0.0))
-    return np.where(ok, h, np.inf), c[:, :, cols] & ~ok
 
 
 @dataclass(frozen=True)
@@ -468,10 +452,9 @@ def _body_on_footprints(P, target, c, cls, totals, win):
     pelvis_y0 = P[:, :, i_pelvis, 1]
     h6 = pelvis_y0 + follow[..., 1]
     hips = P[:, :, roots[2:]]
-    lim_h, unr_h = _allowed_root_y(hips, target, c, totals, [2, 3])
-    # the pelvis y at which each hip reaches its limit
-    lim_p = lim_h - (hips[..., 1] - pelvis_y0[..., None])
-    need_hind = np.maximum(h6 - np.minimum(h6, lim_p.min(axis=-1)), 0.0)
+    # the pelvis y at which each hip reaches its footprint (normalized.reach: decode's rule)
+    lim_p, unr_h = highest_top(hips, target[:, :, 2:], c[:, :, 2:], totals[2:], pelvis_y0[..., None])
+    need_hind = girdle_drop(h6, lim_p)
     h5 = P[:, :, i_bust, 1] + follow[..., 0]
     fr = _Front(i_pelvis, i_bust, front, (front.index(roots[0]), front.index(roots[1])), target, c, totals, h5)
     Q, (geom, y_ok, short), need_p, drop_p = _lower_pelvis(P, need_hind, h6, pelvis_y0, win, fr)

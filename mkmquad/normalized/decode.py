@@ -30,6 +30,7 @@ from mkmquad.core.geometry import apply, chain_apex, norm, place, spine_spline, 
 from mkmquad.normalized.target_bones import fit_bones
 from mkmquad.normalized.model import SPINE_ORDER, SPINE_SEGMENTS, Morphology, NormalizedMotion, role_key
 from mkmquad.normalized.morphology import (anchor_frame, base_point, make_spline_eval, spine_knots)
+from mkmquad.normalized.reach import girdle_drop, highest_top, interval_means
 
 #: seconds over which a pinned extremity's offset fades out before and after its phase
 PIN_BLEND_S = 0.1
@@ -460,72 +461,83 @@ def constrain(nm: NormalizedMotion, morph: Morphology, pos: dict) -> dict:
         ``adapted`` and ``lowering`` (max metres, bust and pelvis), ``footprints`` per foot
         ``(K, 3)``.
     """
-    from scipy.ndimage import maximum_filter1d, uniform_filter1d
-
     n = nm.n_frames
     sup = nm.supports
     contact = sup.contact if sup is not None else np.zeros((n, 4), bool)
     out = {"adapted": {"bust": 0.0, "pelvis": 0.0}, "lowering": {"bust": 0.0, "pelvis": 0.0}, "footprints": {}}
     if n == 0:
         return out
-    src = nm.morphology
-    src_pos = mapped_positions(nm, src)
+    src_pos = mapped_positions(nm, nm.morphology)
     out["adapted"] = adapt_heights(nm, morph, pos, src_pos)
     if not contact.any():
         return out
-    g = nm.ground_height
-    k_leg = morph.leg_totals / src.leg_totals
-    s3max = np.nanmax(nm.s3, axis=0)
-    reach = np.minimum(s3max, 1.0) * morph.leg_totals
+    info, fp_frames = _place_footprints(nm, morph, pos, src_pos, contact, out["footprints"])
+    out["lowering"] = _lower_girdles(nm, morph, pos, info, fp_frames)
+    for i, foot in enumerate(FEET):
+        if info[i] is not None:
+            _pin_extremity(nm, pos, role_key(foot, "extremity"), out["footprints"][foot], info[i])
+    return out
+
+
+def _place_footprints(nm, morph, pos, src_pos, contact, footprints: dict):
+    """A footprint per support phase of every foot (into ``footprints``): horizontally the
+    mean of the retargeted extremity over the phase, vertically the ground plus the
+    source's mean clearance times the leg-length ratio, never below the ground.
+
+    Returns
+    -------
+    info : list
+        Per foot ``(phases, phase index, previous, next)`` per frame, or None.
+    fp_frames : ndarray (F, 4, 3)
+        The footprint of each supporting frame (NaN elsewhere).
+    """
+    n, sup, g = nm.n_frames, nm.supports, nm.ground_height
+    k_leg = morph.leg_totals / nm.morphology.leg_totals
     fp_frames = np.full((n, 4, 3), np.nan)
     info = []
     for i, foot in enumerate(FEET):
         phases = sup.phases(foot)
         if not len(phases):
             info.append(None)
-            out["footprints"][foot] = np.zeros((0, 3))
+            footprints[foot] = np.zeros((0, 3))
             continue
         E = pos[role_key(foot, "extremity")]
         Es = src_pos[role_key(foot, "extremity")]
-        cs = np.concatenate([np.zeros((1, 3)), np.cumsum(E, axis=0)])
-        cy = np.concatenate([[0.0], np.cumsum(Es[:, 1] - g)])
-        cnt = (phases[:, 1] - phases[:, 0]).astype(np.float64)
-        fp = (cs[phases[:, 1]] - cs[phases[:, 0]]) / cnt[:, None]
-        fp[:, 1] = g + (cy[phases[:, 1]] - cy[phases[:, 0]]) / cnt * k_leg[i]
+        fp = interval_means(E, phases[:, 0], phases[:, 1])
+        fp[:, 1] = g + interval_means(Es[:, 1] - g, phases[:, 0], phases[:, 1]) * k_leg[i]
         # A supporting foot stands on the ground, never in it (capture markers and joint
         # centres can sit under the floor estimate).
         fp[:, 1] = np.maximum(fp[:, 1], g)
-        out["footprints"][foot] = fp
+        footprints[foot] = fp
         pid, prev, nxt = _phase_index(contact[:, i], phases, n)
         inside = pid >= 0
         fp_frames[inside, i] = fp[pid[inside]]
         info.append((phases, pid, prev, nxt))
+    return info, fp_frames
 
-    def heights_allowed():
-        lim = np.full((n, 4), np.inf)
-        for i, foot in enumerate(FEET):
-            if info[i] is None:
-                continue
-            inside = info[i][1] >= 0
-            R = pos[role_key(foot, "root")]
-            top = pos[role_key("spine", "bust" if foot in FORE else "pelvis")]
-            F = fp_frames[:, i]
-            dxz = np.hypot(R[:, 0] - F[:, 0], R[:, 2] - F[:, 2])
-            ok = inside & (dxz < reach[i])
-            with np.errstate(invalid="ignore"):
-                allowed = F[:, 1] + np.sqrt(np.maximum(reach[i] ** 2 - dxz ** 2, 0.0)) - (R[:, 1] - top[:, 1])
-            lim[:, i] = np.where(ok, allowed, np.inf)
-        return lim
 
+def _lower_girdles(nm, morph, pos, info, fp_frames) -> dict:
+    """``hBust = min(h1, h2, h5)``, ``hRoot = min(h3, h4, h6)`` (:mod:`mkmquad.normalized.reach`)
+    with the leg at most as extended as the source ever had it (``max s3``), smoothed over
+    ``LOWER_SMOOTH_S``; the bust then turns about the pelvis to keep the back's length (which
+    moves the shoulders a little: checked again, ``LOWER_PASSES`` times at most).  In place on
+    ``pos``; returns the largest lowering of the bust and the pelvis."""
+    from scipy.ndimage import maximum_filter1d, uniform_filter1d
+
+    n = nm.n_frames
+    reach = np.minimum(np.nanmax(nm.s3, axis=0), 1.0) * morph.leg_totals
     w = max(1, int(round(LOWER_SMOOTH_S * nm.fps)))
     back = norm(pos["spine/bust"] - pos["spine/pelvis"])
     total = {"bust": np.zeros(n), "pelvis": np.zeros(n)}
     for _ in range(LOWER_PASSES):
-        limits = heights_allowed()
+        limits = np.full((n, 4), np.inf)
+        for i, foot in enumerate(FEET):
+            if info[i] is not None:
+                top = pos[role_key("spine", "bust" if foot in FORE else "pelvis")][:, 1]
+                limits[:, i] = highest_top(pos[role_key(foot, "root")], fp_frames[:, i], info[i][1] >= 0,
+                                           reach[i], top)[0]
         for part, cols, keys in (("bust", [0, 1], FRONT), ("pelvis", [2, 3], BACK)):
-            h = pos[role_key("spine", part)][:, 1]
-            target = np.minimum(limits[:, cols].min(axis=1), h)
-            drop = h - target
+            drop = girdle_drop(pos[role_key("spine", part)][:, 1], limits[:, cols])
             if np.any(drop > 0):
                 drop = uniform_filter1d(maximum_filter1d(drop, size=2 * w + 1, mode="nearest"), size=2 * w + 1,
                                         mode="nearest")
@@ -540,36 +552,32 @@ def constrain(nm: NormalizedMotion, morph: Morphology, pos: dict) -> dict:
         dy = np.clip(v[:, 1], -back, back)
         hu, _ = unit(v * np.array([1.0, 0.0, 1.0]), fallback=np.array([0.0, 0.0, 1.0]))
         _translate(pos, FRONT, hu * np.sqrt(np.maximum(back ** 2 - dy ** 2, 0.0))[:, None] + dy[:, None] * UP - v)
-    out["lowering"] = {part: float(total[part].max()) for part in total}
+    return {part: float(total[part].max()) for part in total}
+
+
+def _pin_extremity(nm, pos, key, fp, info) -> None:
+    """The extremity ``key`` set to its footprint ``fp (K, 3)`` during each phase, its offset
+    fading linearly over ``PIN_BLEND_S`` before and after (in place on ``pos``)."""
+    phases, pid, prev, nxt = info
+    n = nm.n_frames
     blend = max(1, int(round(PIN_BLEND_S * nm.fps)))
     t = np.arange(n)
-    for i, foot in enumerate(FEET):
-        if info[i] is None:
-            continue
-        phases, pid, prev, nxt = info[i]
-        key = role_key(foot, "extremity")
-        E = pos[key]
-        fp = out["footprints"][foot]
-        inside = pid >= 0
-        delta = np.zeros((n, 3))
-        has_prev = (prev >= 0) & ~inside
-        has_next = (nxt < len(phases)) & ~inside
-        pe = np.where(has_prev, phases[np.clip(prev, 0, None), 1], 0)
-        ns = np.where(has_next, phases[np.clip(nxt, 0, len(phases) - 1), 0], n)
-        gap = ns - pe
-        wp = np.where(has_next, np.minimum(blend, gap), blend)
-        wn = np.where(has_prev, np.minimum(blend, gap), blend)
-        rp = np.where(has_prev, np.clip(1.0 - (t - pe + 1) / (wp + 1.0), 0.0, 1.0), 0.0)
-        rn = np.where(has_next, np.clip(1.0 - (ns - t) / (wn + 1.0), 0.0, 1.0), 0.0)
-        pidx = np.clip(prev, 0, len(phases) - 1)
-        nidx = np.clip(nxt, 0, len(phases) - 1)
-        dprev = fp[pidx] - E[np.clip(pe - 1, 0, n - 1)]
-        dnext = fp[nidx] - E[np.clip(ns, 0, n - 1)]
-        delta = rp[:, None] * dprev + rn[:, None] * dnext
-        newE = E + delta
-        newE[inside] = fp[pid[inside]]
-        pos[key] = newE
-    return out
+    E = pos[key]
+    inside = pid >= 0
+    has_prev = (prev >= 0) & ~inside
+    has_next = (nxt < len(phases)) & ~inside
+    pe = np.where(has_prev, phases[np.clip(prev, 0, None), 1], 0)
+    ns = np.where(has_next, phases[np.clip(nxt, 0, len(phases) - 1), 0], n)
+    gap = ns - pe
+    wp = np.where(has_next, np.minimum(blend, gap), blend)
+    wn = np.where(has_prev, np.minimum(blend, gap), blend)
+    rp = np.where(has_prev, np.clip(1.0 - (t - pe + 1) / (wp + 1.0), 0.0, 1.0), 0.0)
+    rn = np.where(has_next, np.clip(1.0 - (ns - t) / (wn + 1.0), 0.0, 1.0), 0.0)
+    dprev = fp[np.clip(prev, 0, len(phases) - 1)] - E[np.clip(pe - 1, 0, n - 1)]
+    dnext = fp[np.clip(nxt, 0, len(phases) - 1)] - E[np.clip(ns, 0, n - 1)]
+    newE = E + (rp[:, None] * dprev + rn[:, None] * dnext)
+    newE[inside] = fp[pid[inside]]
+    pos[key] = newE
 
 
 # --------------------------------------------------------------------------- Motion output
