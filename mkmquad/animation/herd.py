@@ -3,25 +3,29 @@
 ::
 
     lib = MotionLibrary.from_files(["walk.s4d", "trot.s4d", "gallop.s4d"])
-    herd = Herd.build(lib, [AnimalSpec("rex", morphology, scale=1.0, speed=[(0, 0.8), (4, 4.5)])],
-                      ground=SlopeGround(10))
+    herd = Herd(lib, [AnimalSpec("rex", "dog", morphology, scale=1.0, speed=[(0, 0.8), (4, 4.5)])],
+                ground=SlopeGround(10))
     pos = herd.step(0.0)          # (A, J, 3) world joint positions at t = 0
     pos = herd.step(1 / 60)       # ... and each next frame
 
 Every array of the state has the animals on its first axis (``A``); animals sharing a
-morphology template are contiguous (``Herd.groups``), and ``step`` runs each group's
-pipeline vectorized over its animals -- the only Python loops are over the groups, the
-four legs' phases, the layers and the plan pairs' tables, never over animals or frames.
-The pipeline of one step (docs/animation.md, "Runtime"):
+morphology template are contiguous (``Herd.groups``).  ``step`` is one compiled call for
+every animal's clocks (:func:`mkmquad.animation.kernels.advance`) and one per group for the
+pose (:func:`mkmquad.animation.kernels.pose_group`), each a compiled loop over the animals;
+Python loops only over the groups.  This module builds the state and the tables the
+kernels read.  The pipeline of one step (docs/animation.md, "Runtime"):
 
 1. speed command (piecewise-linear keys) -> the root's speed ``v`` (bounded acceleration);
 2. gait selection by speed with hysteresis; a change of clip is armed and starts at the
    next cycle start as a transition (the clips' :class:`~mkmquad.animation.library.Plan`);
 3. clocks: a steady clip advances its phase at ``v / natural speed``; a transition advances
-   its plan time at ``v / plan speed`` while ``v`` follows the plan's C1 ramp;
+   its plan time at ``v / plan speed`` while ``v`` follows the plan's C1 ramp; the heading
+   follows its keys and the root's path the heading;
 4. posture: the body sampled from the clip tables (two clips blended A -> B in bone space
-   during a transition, bone lengths kept), each leg sampled at its own phase (in a
-   transition: its stance/swing time-warped onto the source clips' own stance/swing);
+   during a transition, bone lengths kept, each clip's phase synchronized with the plan's
+   support phases by :func:`~mkmquad.animation.timewarp.phase_segments`), each leg sampled
+   at its own phase (in a transition: its stance/swing time-warped onto the source clips'
+   own stance/swing);
 5. layers blended by priority per body part (Φ, :func:`~mkmquad.animation.blend.blend_weights`);
 6. world placement (position, heading, scale);
 7. terrain: footprints dropped on the ground at touchdown and held, swing feet blended
@@ -74,7 +78,7 @@ class LayerSpec:
 
 @dataclass
 class AnimalSpec:
-    """One animal of a herd (see :meth:`Herd.build`).
+    """One animal of a herd (see :class:`Herd`).
 
     Attributes
     ----------
@@ -233,6 +237,9 @@ class Herd:
         Extremity targets of the last step (after terrain).
     weights : ndarray (A, 1 + L, P)
         Φ blend weights of the last step: locomotion then each layer, per part ``JOINT_PARTS``.
+    body_phase : ndarray (A, 2)
+        Cycle phase the body was sampled at in the current clip and (in a transition) the
+        target clip, NaN outside transitions.
     time : float
     """
 
