@@ -13,14 +13,12 @@ import numpy as np
 from mkmquad.core.vocabulary import (FEET, FORE, FOOT_SIDE_LIMB, HIND, LEG_ROLES, OPTIONAL_LEG_ROLES, ROLE_NAMES,
                                      SPINE_REQUIRED, SPINE_ROLES)
 from mkmquad.core.geometry import unit_or_none
-from mkmquad.core.kinematics import rest_positions
 from mkmquad.errors import RigError
 from mkmquad.rigging.legs import (_describe, _fore_hind, _greedy_roles, _left_right, _legs_by_names,
                                   _legs_by_topology, _pairs)
 from mkmquad.rigging.model import QuadrupedRig, check_rig
-from mkmquad.rigging.names import NameHint, parse_joint_name
 from mkmquad.rigging.nubs import trim_flat_nubs, trim_nubs
-from mkmquad.rigging.role_map import _validate_map, load_role_map
+from mkmquad.rigging.role_map import _validate_map
 from mkmquad.rigging.spine import _spine_flat, _spine_hierarchy
 from mkmquad.rigging.tree import _Ctx, _horizontal, _roles_on_chain
 
@@ -271,6 +269,4 @@ def _check_order(ctx, rig, given):
                                f"found it elsewhere")
 
 
-__all__ = ["FEET", "FORE", "HIND", "SPINE_ROLES", "SPINE_REQUIRED", "LEG_ROLES", "ROLE_NAMES",
-           "OPTIONAL_LEG_ROLES", "QuadrupedRig", "check_rig", "map_quadruped", "load_role_map", "parse_joint_name",
-           "NameHint", "rest_positions"]
+__all__ = ["map_quadruped"]
