@@ -290,20 +290,25 @@ def _feet(tgt, E, stance, u, started, contact, fp, clear, lxz, ly, gkind, gpar, 
 
 
 @njit(**_JIT)
-def _front_turn(ang5, ax0, ax2, hu0, hu2, S, F, reach, down):
+def _front_turn(c5, s5, q, v1, fl, ax0, ax2, hu0, hu2, S, F, reach, down):
     """Turn angle of the front about the pelvis: ``hBust = min(h1, h2, h5)`` in closed form.
 
-    ``ang5`` turns the bust to h5.  Each shoulder (``S (2, 3)``, relative to the pelvis,
-    before the turn) moves on a circle about the horizontal axis ``(ax0, 0, ax2) = hu x UP``;
-    in the turn's plane (``hu``, ``UP``) it is at polar angle ``phi0 + a`` after a turn by
-    ``a``, its footprint (``F (2, 3)``, relative to the pelvis) at ``psi``, and
-    ``|S - E|² = r² + rho² + (a_s - a_e)² - 2 r rho cos(phi - psi)``: the foot is within
-    ``reach`` where ``cos(phi - psi) >= kappa``.  Turning down from ``ang5``, a supporting
-    foot out of reach comes within it at ``phi = psi + arccos(kappa)``; the turn is the
-    smallest of those angles (and ``ang5``).  Where no turn reaches (``kappa > 1``) the front
-    turns to the footprint's nearest approach and the foot stops at the leg's length.
+    ``ang5 = asin(q) - atan2(v1, fl)`` turns the bust to h5 (``c5, s5``: its cosine and sine).  Each shoulder (``S (2,
+    3)``, relative to the pelvis, before the turn) moves on a circle about the horizontal
+    axis ``(ax0, 0, ax2) = hu x UP``; in the turn's plane (``hu``, ``UP``) it is at polar angle
+    ``phi0 + a`` after a turn by ``a``, its footprint (``F (2, 3)``, relative to the pelvis) at
+    ``psi``, and ``|S - E|² = r² + rho² + (a_s - a_e)² - 2 r rho cos(phi - psi)``: the foot is
+    within ``reach`` where ``cos(phi - psi) >= kappa``.  Turning down from ``ang5``, a
+    supporting foot out of reach comes within it at ``phi = psi + arccos(kappa)``; the turn is
+    the smallest of those angles (and ``ang5``).  Where no turn reaches (``kappa > 1``) the
+    front turns to the footprint's nearest approach and the foot stops at the leg's length.
+
+    Returns ``(angle, True)`` when some foot asks for more than ``ang5``, else ``(nan,
+    False)``.  The test ``cos(phi5 - psi) >= kappa`` is written with products (``cos(phi0 -
+    psi)``, ``sin(phi0 - psi)`` from the vectors, ``c5``, ``s5``): the angles themselves are
+    computed only for a foot out of reach.
     """
-    best = ang5
+    best, more, ang5 = math.inf, False, math.nan
     for i in range(2):
         if not down[i]:
             continue                         # a foot in swing never asks for a turn
@@ -311,26 +316,29 @@ def _front_turn(ang5, ax0, ax2, hu0, hu2, S, F, reach, down):
         a_s = S[i, 0] * ax0 + S[i, 2] * ax2
         p1, p2 = F[i, 0] * hu0 + F[i, 2] * hu2, F[i, 1]
         a_e = F[i, 0] * ax0 + F[i, 2] * ax2
-        r, rho = math.hypot(s1, s2), math.hypot(p1, p2)
+        r, rho = math.sqrt(s1 * s1 + s2 * s2), math.sqrt(p1 * p1 + p2 * p2)
+        if not (r > 0 and rho > 0):
+            continue                         # kappa = -inf: always within reach
         off = r * r + rho * rho + (a_s - a_e) ** 2
-        if r > 0 and rho > 0:
-            kappa = (off - reach[i] * reach[i]) / (2.0 * r * rho)
-        else:
-            kappa = -math.inf
+        kappa = (off - reach[i] * reach[i]) / (2.0 * r * rho)
+        rr = r * rho
+        cos_d = ((s1 * p1 + s2 * p2) * c5 - (s2 * p1 - s1 * p2) * s5) / rr      # cos(phi5 - psi)
+        if cos_d >= kappa:
+            continue
+        if not more:
+            ang5 = math.asin(q) - math.atan2(v1, fl)
         psi, beta = math.atan2(p2, p1), math.acos(min(max(kappa, -1.0), 1.0))
         phi5 = math.atan2(s2, s1) + ang5
-        inside = math.cos(phi5 - psi) >= kappa
-        if not inside:
-            dec = (phi5 - (psi + beta)) % (2.0 * math.pi)
-            best = min(best, ang5 - dec)
-    return best
+        dec = (phi5 - (psi + beta)) % (2.0 * math.pi)
+        best, more = min(best, ang5 - dec), True
+    return (best if more else math.nan), more
 
 
 @njit(**_JIT)
 def _girdles(W, J, nrm, tgt, E, stance, k, legs, totals, i_pelvis, i_bust, front, low, S, F, reach):
     """``hRoot = min(h3, h4, h6)`` lowers the whole body; ``hBust = min(h1, h2, h5)`` turns the
-    front about the pelvis.  In place on ``W`` and the fore legs' normals; ``low (2,)``
-    receives the bust's and pelvis's lowering."""
+    front about the pelvis (:mod:`mkmquad.normalized.reach`'s rule, per animal).  In place on
+    ``W`` and the fore legs' normals; ``low (2,)`` receives the bust's and pelvis's lowering."""
     f_fore = 0.5 * ((tgt[0, 1] - E[0, 1]) + (tgt[1, 1] - E[1, 1]))
     f_hind = 0.5 * ((tgt[2, 1] - E[2, 1]) + (tgt[3, 1] - E[3, 1]))
     h6 = W[i_pelvis, 1] + f_hind
@@ -338,9 +346,10 @@ def _girdles(W, J, nrm, tgt, E, stance, k, legs, totals, i_pelvis, i_bust, front
     for i in range(2, 4):
         tot = totals[i] * k
         R = legs[i, 0]
-        dxz = math.hypot(W[R, 0] - tgt[i, 0], W[R, 2] - tgt[i, 2])
-        if stance[i] and dxz < tot:
-            allowed = tgt[i, 1] + math.sqrt(max(tot * tot - dxz * dxz, 0.0)) - (W[R, 1] - W[i_pelvis, 1])
+        dx, dz = W[R, 0] - tgt[i, 0], W[R, 2] - tgt[i, 2]
+        d2 = dx * dx + dz * dz
+        if stance[i] and d2 < tot * tot:
+            allowed = tgt[i, 1] + math.sqrt(max(tot * tot - d2, 0.0)) - (W[R, 1] - W[i_pelvis, 1])
             lowest = min(lowest, allowed)
     drop_p = max(h6 - lowest, 0.0)
     dy = f_hind - drop_p
@@ -356,24 +365,28 @@ def _girdles(W, J, nrm, tgt, E, stance, k, legs, totals, i_pelvis, i_bust, front
     else:
         hu0, hu2 = 0.0, 1.0
     ax0, ax2 = -hu2, hu0                     # hu x UP: horizontal, unit
-    theta0 = math.atan2(v1, fl)
-    ang5 = math.asin(min(max((h5 - p1) / (length if length > 0 else 1.0), -1.0), 1.0)) - theta0
+    # ang5 = asin(q) - theta0 (theta0 = atan2(v1, fl), the back's elevation); its cosine and
+    # sine from the vectors, the angle itself only where a foot asks for more
+    q = min(max((h5 - p1) / (length if length > 0 else 1.0), -1.0), 1.0)
+    ct, st0 = (fl / length, v1 / length) if length > 0 else (1.0, 0.0)
+    cq = math.sqrt(1.0 - q * q)
+    c5, s5 = cq * ct + q * st0, q * ct - cq * st0
     for i in range(2):
         R = legs[i, 0]
         reach[i] = totals[i] * k
         for d in range(3):
             S[i, d] = W[R, d] - W[i_pelvis, d]
             F[i, d] = tgt[i, d] - W[i_pelvis, d]
-    ang = _front_turn(ang5, ax0, ax2, hu0, hu2, S, F, reach, stance)
-    if ang != 0.0:
+    ang, more = _front_turn(c5, s5, q, v1, fl, ax0, ax2, hu0, hu2, S, F, reach, stance)
+    c, s = (math.cos(ang), math.sin(ang)) if more else (c5, s5)
+    if s != 0.0:
         # Rodrigues about the horizontal axis (ax0, 0, ax2)
-        c, s = math.cos(ang), math.sin(ang)
         C = 1.0 - c
         r00, r01, r02 = c + ax0 * ax0 * C, -ax2 * s, ax0 * ax2 * C
         r10, r11, r12 = ax2 * s, c, -ax0 * s
         r20, r21, r22 = ax2 * ax0 * C, ax0 * s, c + ax2 * ax2 * C
-        for q in range(front.size):
-            j = front[q]
+        for qq in range(front.size):
+            j = front[qq]
             x, y, z = W[j, 0] - p0, W[j, 1] - p1, W[j, 2] - p2
             W[j, 0] = r00 * x + r01 * y + r02 * z + p0
             W[j, 1] = r10 * x + r11 * y + r12 * z + p1
