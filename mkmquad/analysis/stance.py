@@ -34,6 +34,8 @@ import numpy as np
 from mkmquad.core.contact import SupportPhases
 from mkmquad.core.vocabulary import FEET, GRAVITY
 from mkmquad.analysis import feet as _sup
+from mkmquad.analysis.boundary import K_VETO, MAX_SHIFT, MAX_SHIFT_S, PRED_FLOOR_REL, boundary_check
+from mkmquad.analysis.runs import clean_mask, fill_runs, runs
 from mkmquad.errors import ValidationError
 
 
@@ -73,59 +75,10 @@ BELT_MAX_FRAMES = 4096
 #: mode search: candidates and the pool they are counted in
 BELT_CANDIDATES = 128
 BELT_POOL = 2048
-# --- boundary check -------------------------------------------------------------------------
-#: a step is "clearly above stance level" beyond max(K_STEP sigma sqrt(2), STEP_FLOOR_REL L)
-#: plus the stance's own steps
-K_STEP = 3.0
-STEP_FLOOR_REL = 2e-4
-#: how many stance steps next to an end give its stance level
-STANCE_STEPS = 4
-#: how far (frames) an end may move
-MAX_SHIFT = 2
-#: ... and at least this many seconds of frames (the speed test can keep a foot that leaves
-#: slowly for a few frames; 0.05 s: 3 frames at 60 fps, 6 at 120)
-MAX_SHIFT_S = 0.05
-#: an end frame leaves the phase only when it is off the path of the stance: farther than
-#: max(K_PRED gain sigma, PRED_FLOOR_REL L) from the straight line (in time) through the
-#: PRED_WINDOW stance frames before it, and the foot then accelerates away.  A paw that rolls
-#: or slides creeps along a smooth path, which the line follows (a u^2 roll of 1 % L over a
-#: 10-frame stance leaves the line by ~0.05 % L); a departure leaves it.  K_PRED: the norm of
-#: a 3-D Gaussian residual exceeds 4 sigma in 0.1 % of frames.
-PRED_WINDOW = 16
-K_PRED = 3.0
-#: hinge fit of the departure: moving frames after the detected end it may use, its grid
-#: (frames), and how much better than a break at the detected end it must fit (in noise
-#: variances of residual sum of squares) to move the end
-HINGE_AFTER = 3
-HINGE_STEP = 0.25
-K_HINGE = 3.0
-HINGE_BACK = 2
-#: one-sided displacement test under white noise (the old detector's veto): 2.5 sigma
-K_VETO = 2.5
-#: a planted paw's creep (its largest step in the stance, beyond the noise) may grow this
-#: much per frame towards lift-off (a u^2 roll doubles its step over the last half stance)
-ROLL_GROWTH = 2.0
-#: steps of pure noise (3-D, sigma per coordinate) have a median of 2.2 sigma
-CREEP_NOISE = 3.0
-#: frames of the stance that must remain to define its path before more than one frame at
-#: an end may be taken out
-MIN_PATH_FRAMES = 4
-#: a leading frame of the path window whose step to the next exceeds this many median steps
-#: of the window (plus the noise margin) is the foot still arriving: not part of the path
-ARRIVE_STEPS = 3.0
-HINGE_CAP = 3.0
-#: the hinge assumes white noise about a fixed footprint: it is used only when the planted
-#: feet's spread about where they stand is at most this many noise sigmas (no smooth soft
-#: tissue wobble, no creep)
-HINGE_WHITE = 1.5
-#: ... and the planted feet's deviations about their path are not correlated from frame to
-#: frame beyond this (lag-1 correlation: ~0 for white noise, 0.8-0.9 for soft tissue that
-#: wobbles over 40 ms at 60 fps)
+#: the planted feet's deviations are smooth (a wobble, a roll: no white-noise hinge at the
+#: phase ends) when their lag-1 correlation exceeds what white noise gives by this (~0 for
+#: white noise, 0.5-0.9 for soft tissue that wobbles over 40 ms at 60 fps or a paw that rolls)
 SMOOTH_LAG1 = 0.3
-#: ... and only where at least this many stance frames show the foot still (a gallop's
-#: 4-frame stance cannot tell a planted paw that rolls from one that leaves)
-HINGE_MIN_FRAMES = 6
-PRED_FLOOR_REL = 2e-4
 
 
 def _steps(p):
@@ -198,45 +151,6 @@ def isolated_supports(step, hj, contact, h, tol):
 
 
 
-def runs(mask):
-    """``(col, start, end)`` arrays of every True run of ``mask (F, C)``, ordered by column
-    then start (``np.nonzero`` on the transposed difference gives that order)."""
-    m = np.asarray(mask, dtype=np.int8)
-    pad = np.zeros((1, m.shape[1]), np.int8)
-    d = np.diff(np.concatenate([pad, m, pad], axis=0), axis=0).T       # (C, F+1)
-    cs, st = np.nonzero(d == 1)
-    _, en = np.nonzero(d == -1)
-    return cs, st, en
-
-
-def fill_runs(n, cols, starts, ends, value, out):
-    """Set ``out[starts[i]:ends[i], cols[i]] = value`` for every run, vectorized."""
-    if not len(starts):
-        return out
-    d = np.zeros((n + 1, out.shape[1]), np.int64)
-    np.add.at(d, (starts, cols), 1)
-    np.add.at(d, (ends, cols), -1)
-    sel = np.cumsum(d[:-1], axis=0) > 0
-    out[sel] = value
-    return out
-
-
-def clean_mask(mask, min_phase: int, min_gap: int) -> np.ndarray:
-    """Vectorized :func:`mkmquad.analysis.supports.clean_mask`: interior gaps shorter than
-    ``min_gap`` frames filled, then interior phases shorter than ``min_phase`` dropped."""
-    out = np.asarray(mask, dtype=bool).copy()
-    n = out.shape[0]
-    if min_gap > 1:
-        c, s, e = runs(~out)
-        short = ((e - s) < min_gap) & (s > 0) & (e < n)
-        fill_runs(n, c[short], s[short], e[short], True, out)
-    if min_phase > 1:
-        c, s, e = runs(out)
-        short = ((e - s) < min_phase) & (s > 0) & (e < n)
-        fill_runs(n, c[short], s[short], e[short], False, out)
-    return out
-
-
 def noise_sigma(p_low, still) -> float:
     """Position noise (metres) from second differences of the feet's lowest joints over
     still frames: lower quartile of ``|p[t+1] - 2p[t] + p[t-1]|`` / (0.3186 sqrt 6), the
@@ -292,6 +206,9 @@ def noise_planted(p, hj, contact, about_mean=False, min_frames=None):
     same = rep[1:] == rep[:-1]
     den = float(np.sum(d * d))
     noise_planted.lag1 = float(np.sum(d[1:][same] * d[:-1][same]) / den) if den > 0 else 0.0
+    # what white noise gives about the mean: E[sum d_t d_t+1] / E[sum d_t^2] = -1/m per phase
+    mf = m.astype(np.float64)
+    noise_planted.lag1_white = float(np.sum(-(mf - 1.0) / mf) / np.sum(mf - 1.0)) if about_mean else 0.0
     d = d.ravel()
     s0 = 1.4826 * float(np.median(np.abs(d)))
     if s0 <= 0:
@@ -570,72 +487,124 @@ def detect(motion, rig, *, height=None, speed=None, ground=None, levels=None, mi
         ``in_place``, ``belt_velocity``, ``belt_speed``, ``root_speed``.
     """
     _sup._check_inputs(motion, rig)
+    cfg = _setup(motion, rig, height, speed, min_phase, min_gap)
+    fps, n, L = cfg["fps"], cfg["n"], cfg["L"]
+    # 1. noise, from the stiller frames (rest speed in the lower third of each foot's)
+    kin = _kinematics(cfg["p"], fps)
+    rest_low = _pick(kin["rest"], kin["arg"])
+    sigma = noise_sigma(kin["low"], rest_low <= np.quantile(rest_low, 1.0 / 3.0, axis=0))
+    # 2. belt: an in-place cycle is seen in the belt's frame
+    bt = _belt(motion, rig, belt, kin["low"], cfg, sigma)
+    if bt["in_place"]:
+        shift = -(np.arange(n) / fps)[:, None] * bt["velocity"][None, :]      # (F, 3)
+        cfg["p"] = cfg["p"] + shift[:, None, None, :]
+        kin = _kinematics(cfg["p"], fps)
+    if ground is not None:
+        levels = [_sup._finite(ground, "ground height")] * 4
+    # 3. thresholds, floor, decision, clean-up, second noise pass
+    dec = _decide(cfg, kin, sigma, levels)
+    # 4. boundary check and single-frame supports
+    p, hj, contact = cfg["p"], dec["hj"], dec["contact"]
+    moved = n_iso = 0
+    if refine:
+        contact, moved = boundary_check(p, hj, contact, dec["sigma"], L, fps, dec["sigma_trim"],
+                                        smooth=dec["smooth"])
+    if isolated and n >= 4:
+        add = isolated_supports(kin["step"], hj, contact, dec["h"], _sup.refine_tolerance(L, dec["sigma"]))
+        n_iso = int(add.sum())
+        # a single-frame support next to a phase is that phase's end, not a lone support:
+        # the clean-up rule (gaps < min_gap filled) holds on the final mask too
+        contact = clean_mask(contact | add, 1, cfg["min_gap_f"])
+    thresholds = _thresholds(cfg, dec, bt, levels is None, refine, moved, isolated, n_iso)
+    if bt["in_place"] and belt is None:
+        # the belt from the stance feet themselves: in the belt's frame they must not drift;
+        # their mean drift over the phases is the error of the first estimate
+        drift = _stance_drift(p, contact, fps)
+        if drift is not None and np.hypot(drift[0], drift[2]) > 1e-9:
+            again = detect(motion, rig, height=height, speed=speed, ground=ground, levels=levels,
+                           min_phase=min_phase, min_gap=min_gap, refine=refine, isolated=isolated,
+                           belt=bt["velocity"] + drift)
+            again.thresholds["root_speed"] = float(bt["root_speed"])
+            again.thresholds["belt_source"] = "stance feet (mode of low-foot velocities, then their drift)"
+            return again
+    return SupportPhases(contact, fps, float(np.mean(dec["floor"]["levels"])), thresholds)
+
+
+def _setup(motion, rig, height, speed, min_phase, min_gap) -> dict:
+    """Leg length, distal joints ``p (F, 4, 3, 3)``, root, user thresholds and the clean-up
+    durations (seconds and frames) of :func:`detect`."""
     fps = float(motion.fps)
-    n = motion.n_frames
-    idx = _sup.distal_joints(motion, rig)                  # (4, 3)
     legs = fast_leg_lengths(motion, rig)
     L = float(np.mean(legs))
     pos = motion.positions
-    p = pos[:, idx]                                        # (F, 4, 3, 3)
-    root = pos[:, motion.skeleton.index(rig.spine["pelvis"])]
-    h_user = _sup.parse_threshold(height, "height", L)
-    v_user = _sup.parse_threshold(speed, "speed", L)
     tau = float(np.sqrt(L / GRAVITY))
     min_phase_s = MIN_DURATION_REL * tau if min_phase is None else _sup._nonneg(min_phase, "min_phase")
     min_gap_s = MIN_DURATION_REL * tau if min_gap is None else _sup._nonneg(min_gap, "min_gap")
-    min_phase_f = int(np.ceil(min_phase_s * fps - 1e-9))
-    min_gap_f = int(np.ceil(min_gap_s * fps - 1e-9))
+    return {"fps": fps, "n": motion.n_frames, "legs": legs, "L": L,
+            "p": pos[:, _sup.distal_joints(motion, rig)],
+            "root": pos[:, motion.skeleton.index(rig.spine["pelvis"])],
+            "h_user": _sup.parse_threshold(height, "height", L),
+            "v_user": _sup.parse_threshold(speed, "speed", L),
+            "min_phase_s": min_phase_s, "min_gap_s": min_gap_s,
+            "min_phase_f": int(np.ceil(min_phase_s * fps - 1e-9)),
+            "min_gap_f": int(np.ceil(min_gap_s * fps - 1e-9))}
 
-    # 1. noise, from the stiller frames (rest speed in the lower third of each foot's)
-    step = _steps(p)                                       # (F-1, 4, 3)
-    rest = _rest(step, fps)                                # (F, 4, 3)
+
+def _kinematics(p, fps) -> dict:
+    """Steps ``(F-1, 4, 3)``, rest speeds ``(F, 4, 3)``, the lowest joint ``(F, 4)`` and its
+    position ``(F, 4, 3)`` of the distal joints ``p``."""
+    step = _steps(p)
     arg, low = _lowest(p)
-    rest_low = _pick(rest, arg)
-    calm = rest_low <= np.quantile(rest_low, 1.0 / 3.0, axis=0)
-    sigma = noise_sigma(low, calm)
+    return {"step": step, "rest": _rest(step, fps), "arg": arg, "low": low}
 
-    # 2. belt: an in-place cycle is seen in the belt's frame
+
+def _belt(motion, rig, belt, low, cfg, sigma) -> dict:
+    """The belt of :func:`detect`: detected (``belt=None``), refused (``False``) or imposed."""
+    root, fps, n = cfg["root"], cfg["fps"], cfg["n"]
     if belt is None:
-        bust = pos[:, motion.skeleton.index(rig.spine["bust"])]
+        bust = motion.positions[:, motion.skeleton.index(rig.spine["bust"])]
         fwd = (bust - root).mean(axis=0)
         fwd[1] = 0.0
         fwd = fwd / max(float(np.linalg.norm(fwd)), 1e-12)
-        bt = belt_velocity(low, root, fps, L, sigma, forward=fwd)
-    elif belt is False:
-        bt = {"in_place": False, "velocity": np.zeros(3), "speed": 0.0,
-              "root_speed": float(np.hypot(*(root[-1] - root[0])[[0, 2]]) / max((n - 1) / fps, 1e-12)),
-              "share": 0.0}
-    else:
-        v3 = np.asarray(belt, dtype=np.float64).reshape(3)
-        bt = {"in_place": True, "velocity": v3, "speed": float(np.hypot(v3[0], v3[2])),
-              "root_speed": 0.0, "share": 1.0}
-    if bt["in_place"]:
-        shift = -(np.arange(n) / fps)[:, None] * bt["velocity"][None, :]      # (F, 3)
-        p = p + shift[:, None, None, :]
-        step = _steps(p)
-        rest = _rest(step, fps)
-        arg, low = _lowest(p)
+        return belt_velocity(low, root, fps, cfg["L"], sigma, forward=fwd)
+    if belt is False:
+        return {"in_place": False, "velocity": np.zeros(3), "speed": 0.0,
+                "root_speed": float(np.hypot(*(root[-1] - root[0])[[0, 2]]) / max((n - 1) / fps, 1e-12)),
+                "share": 0.0}
+    v3 = np.asarray(belt, dtype=np.float64).reshape(3)
+    return {"in_place": True, "velocity": v3, "speed": float(np.hypot(v3[0], v3[2])),
+            "root_speed": 0.0, "share": 1.0}
 
-    # 3. thresholds and the floor
-    h = max(HEIGHT_REL * L, K_H * sigma) if h_user is None else h_user
-    v = max(SPEED_REL * L, K_V * sigma * fps) if v_user is None else v_user
-    v_t = np.full(n, v)
-    still0 = np.min(rest, axis=2) < v_t[:, None]
-    if ground is not None:
-        levels = [_sup._finite(ground, "ground height")] * 4
-    fm = floor_model(low, clean_mask(still0, min_phase_f, min_gap_f), L, sigma, levels)
+
+def _proposed(cfg, sigma):
+    """``(h, v)``: the user's, else ``max(HEIGHT_REL L, K_H sigma)``, ``max(SPEED_REL L/s,
+    K_V sigma fps)``."""
+    L, fps = cfg["L"], cfg["fps"]
+    h = max(HEIGHT_REL * L, K_H * sigma) if cfg["h_user"] is None else cfg["h_user"]
+    v = max(SPEED_REL * L, K_V * sigma * fps) if cfg["v_user"] is None else cfg["v_user"]
+    return h, v
+
+
+def _support_mask(cfg, kin, hj, h, v):
+    """The decision (lowest joint under ``h``, stillest joint under ``h`` slower than ``v``)
+    and its clean-up."""
+    foot_rest = np.where(hj < h, kin["rest"], np.inf).min(axis=2)
+    raw = (hj.min(axis=2) < h) & (foot_rest < v)
+    return clean_mask(raw, cfg["min_phase_f"], cfg["min_gap_f"])
+
+
+def _decide(cfg, kin, sigma, levels) -> dict:
+    """Thresholds, floor, heights ``hj (F, 4, 3)`` and the cleaned support mask, with the
+    second noise pass (the planted feet's spread about their path or mean: it also sees
+    noise correlated from frame to frame, which second differences miss) and the planted
+    feet's spread and smoothness the boundary check needs."""
+    p, L = cfg["p"], cfg["L"]
+    h, v = _proposed(cfg, sigma)
+    still0 = np.min(kin["rest"], axis=2) < v
+    fm = floor_model(kin["low"], clean_mask(still0, cfg["min_phase_f"], cfg["min_gap_f"]), L, sigma, levels)
     a, b = fm["slope"]
     hj = p[..., 1] - (a * p[..., 0] + b * p[..., 2]) - fm["levels"][None, :, None]   # (F, 4, 3)
-    height_low = hj.min(axis=2)
-
-    # 4. stillness of the stillest low joint (paw roll), decision, clean-up
-    low_j = hj < h
-    rest_m = np.where(low_j, rest, np.inf)
-    foot_rest = rest_m.min(axis=2)
-    raw = (height_low < h) & (foot_rest < v_t[:, None])
-    contact = clean_mask(raw, min_phase_f, min_gap_f)
-    # second noise pass: the spread of the planted feet about their own path (it also sees
-    # noise correlated from frame to frame, which second differences miss)
+    contact = _support_mask(cfg, kin, hj, h, v)
     planted, n_dev = noise_planted(p, hj, contact)
     lag1 = noise_planted.lag1 if n_dev >= _sup.NOISE_MIN_SAMPLES else 0.0
     # about the mean is the more precise estimate where the feet are still (one parameter per
@@ -648,49 +617,49 @@ def detect(motion, rig, *, height=None, speed=None, ground=None, levels=None, mi
         # it replaces the first estimate (as in the detector before issue 11): second
         # differences of the stiller frames include feet that still move a little
         sigma, noise_source = planted, "spread of planted feet (about their path or mean, the smaller)"
-        h_new = max(HEIGHT_REL * L, K_H * sigma) if h_user is None else h_user
-        v_new = max(SPEED_REL * L, K_V * sigma * fps) if v_user is None else v_user
+        h_new, v_new = _proposed(cfg, sigma)
         if h_new != h or v_new != v:
-            v_t = np.maximum(v_t, v_new) if v_user is None else v_t
-            h, v = h_new, v_new
-            low_j = hj < h
-            foot_rest = np.where(low_j, rest, np.inf).min(axis=2)
-            raw = (height_low < h) & (foot_rest < v_t[:, None])
-            contact = clean_mask(raw, min_phase_f, min_gap_f)
-    moved = 0
+            # the speed threshold only grows (a first pass that kept a foot keeps it)
+            h, v = h_new, (max(v, v_new) if cfg["v_user"] is None else v)
+            contact = _support_mask(cfg, kin, hj, h, v)
     # the boundary check tolerates what planted feet do: their spread about where they stand
-    # (noise, soft tissue that wobbles smoothly, a paw that creeps)
+    # (noise, soft tissue that wobbles smoothly, a paw that creeps) ...
     spread, n_sp = noise_planted(p, hj, contact, about_mean=True)
-    sigma_trim = max(sigma, spread) if n_sp >= _sup.NOISE_MIN_SAMPLES else sigma
-    if refine:
-        contact, moved = boundary_check(p, hj, contact, h, sigma, L, step, fps, sigma_trim,
-                                        smooth=lag1 > SMOOTH_LAG1)
-    n_iso = 0
-    if isolated and n >= 4:
-        add = isolated_supports(step, hj, contact, h, _sup.refine_tolerance(L, sigma))
-        n_iso = int(add.sum())
-        # a single-frame support next to a phase is that phase's end, not a lone support:
-        # the clean-up rule (gaps < min_gap filled) holds on the final mask too
-        contact = clean_mask(contact | add, 1, min_gap_f)
-    lv = fm["levels"]
-    thresholds = {
+    enough = n_sp >= _sup.NOISE_MIN_SAMPLES
+    # ... and needs to know whether it is white: deviations about the phases' means correlated
+    # from frame to frame beyond what white noise gives (-1/m per phase of m frames) are a
+    # wobble or a roll, even where no phase is long enough for the path estimate
+    lag1_mean = noise_planted.lag1 - noise_planted.lag1_white if enough else 0.0
+    return {"h": h, "v": v, "sigma": sigma, "noise_source": noise_source, "floor": fm, "hj": hj,
+            "contact": contact, "lag1": lag1, "lag1_mean": lag1_mean,
+            "smooth": lag1 > SMOOTH_LAG1 or lag1_mean > SMOOTH_LAG1,
+            "sigma_trim": max(sigma, spread) if enough else sigma}
+
+
+def _thresholds(cfg, dec, bt, ground_auto, refine, moved, isolated, n_iso) -> dict:
+    """The ``thresholds`` dict of :func:`detect` (docs/supports.md section 5)."""
+    L, h, v, fm = cfg["L"], dec["h"], dec["v"], dec["floor"]
+    h_user, v_user = cfg["h_user"], cfg["v_user"]
+    a, b = fm["slope"]
+    return {
         "height": float(h), "speed": float(v),
         "auto": h_user is None and v_user is None,
         "height_auto": h_user is None, "speed_auto": v_user is None,
         "height_rel": float(h / L), "speed_rel": float(v / L),
-        "leg_length": L, "leg_lengths": {f: float(x) for f, x in zip(FEET, legs)},
-        "noise": float(sigma), "noise_source": noise_source,
-        "planted_spread": float(sigma_trim), "planted_lag1": float(lag1),
-        "refine_tolerance": float(max(PRED_FLOOR_REL * L, K_PRED * sigma_trim)),
-        "ground_auto": levels is None,
-        "contact_levels": {f: float(x) for f, x in zip(FEET, lv)},
+        "leg_length": L, "leg_lengths": {f: float(x) for f, x in zip(FEET, cfg["legs"])},
+        "noise": float(dec["sigma"]), "noise_source": dec["noise_source"],
+        "planted_spread": float(dec["sigma_trim"]), "planted_lag1": float(dec["lag1"]),
+        "planted_lag1_mean": float(dec["lag1_mean"]), "planted_smooth": bool(dec["smooth"]),
+        "refine_tolerance": float(max(PRED_FLOOR_REL * L, K_VETO * dec["sigma_trim"])),
+        "ground_auto": ground_auto,
+        "contact_levels": {f: float(x) for f, x in zip(FEET, fm["levels"])},
         "contact_levels_auto": bool(fm["levels_auto"]),
         "floor_slope": [float(a), float(b)], "floor_tilt_deg": float(fm["tilt_deg"]),
         "in_place": bool(bt["in_place"]),
         "belt_velocity": [float(x) for x in bt["velocity"]], "belt_speed": float(bt["speed"]),
         "root_speed": float(bt["root_speed"]),
-        "min_phase_s": float(min_phase_s), "min_gap_s": float(min_gap_s),
-        "min_phase_frames": min_phase_f, "min_gap_frames": min_gap_f,
+        "min_phase_s": float(cfg["min_phase_s"]), "min_gap_s": float(cfg["min_gap_s"]),
+        "min_phase_frames": cfg["min_phase_f"], "min_gap_frames": cfg["min_gap_f"],
         "refine": bool(refine), "refined_ends": int(moved),
         "isolated": bool(isolated), "isolated_supports": n_iso,
         "isolated_rest_min": _sup.ISOLATED_REST_MIN,
@@ -699,22 +668,9 @@ def detect(motion, rig, *, height=None, speed=None, ground=None, levels=None, mi
                  f"plane + per-foot level) and the stillest distal joint under h has rest speed < v; "
                  f"h = max({HEIGHT_REL:g} L, {K_H:g} sigma), v = max({SPEED_REL:g} L/s, {K_V:g} sigma fps); "
                  f"gaps < min_gap filled, phases < min_phase dropped (min = {MIN_DURATION_REL:g} sqrt(L/g)); "
-                 f"ends moved (at most max({MAX_SHIFT}, {MAX_SHIFT_S:g} s) frames) only where the step clearly exceeds the stance's "
-                 f"steps (by max({K_STEP:g} sigma sqrt 2, {STEP_FLOOR_REL:g} L))"),
+                 f"an end moved (at most max({MAX_SHIFT}, {MAX_SHIFT_S:g} s) frames) only where the foot is off "
+                 f"the stance's path by more than {K_VETO:g} sigma_t (with the path's gain and allowance)"),
     }
-    ground_h = float(np.mean(lv))
-    if bt["in_place"] and belt is None:
-        # the belt from the stance feet themselves: in the belt's frame they must not drift;
-        # their mean drift over the phases is the error of the first estimate
-        drift = _stance_drift(p, contact, fps)
-        if drift is not None and np.hypot(drift[0], drift[2]) > 1e-9:
-            again = detect(motion, rig, height=height, speed=speed, ground=ground, levels=levels,
-                           min_phase=min_phase, min_gap=min_gap, refine=refine, isolated=isolated,
-                           belt=bt["velocity"] + drift)
-            again.thresholds["root_speed"] = float(bt["root_speed"])
-            again.thresholds["belt_source"] = "stance feet (mode of low-foot velocities, then their drift)"
-            return again
-    return SupportPhases(contact, fps, ground_h, thresholds)
 
 
 def _stance_drift(p, contact, fps):
@@ -733,310 +689,3 @@ def _stance_drift(p, contact, fps):
     out = disp / dur
     out[1] = 0.0
     return out
-
-
-def _prediction_weights_exact(valid, degree, lead=1):
-    """Weights ``(K, W)`` that predict the value at ``t = W - 1 + lead`` from the valid
-    samples at ``t = 0 .. W-1`` by least squares with a polynomial of ``degree`` (lower
-    degrees where too few samples are valid: a constant from one sample)."""
-    k, w = valid.shape
-    t = np.arange(w, dtype=np.float64) / w                  # scaled: well conditioned
-    m = valid.sum(axis=1)
-    deg = np.minimum(degree, np.maximum(m - 1, 0))           # (K,)
-    X = np.stack([t ** d for d in range(degree + 1)], axis=1)          # (W, D+1)
-    tp = np.broadcast_to((w - 1 + np.asarray(lead, dtype=np.float64)) / w, (k,))
-    xp = np.stack([tp ** d for d in range(degree + 1)], axis=1)           # (K, D+1)
-    wt = valid.astype(np.float64)
-    A = np.einsum("kw,wi,wj->kij", wt, X, X)                            # (K, D+1, D+1)
-    # unused powers: identity rows so the system stays solvable, their coefficient 0
-    use = np.arange(degree + 1)[None, :] <= deg[:, None]                # (K, D+1)
-    A = np.where(use[:, :, None] & use[:, None, :], A, 0.0)
-    A[:, np.arange(degree + 1), np.arange(degree + 1)] += np.where(use, 0.0, 1.0)
-    rhs = np.where(use, xp, 0.0)                                        # (K, D+1)
-    c = np.linalg.solve(A, rhs[..., None])[..., 0]                      # (K, D+1)
-    return np.einsum("ki,wi,kw->kw", c * use, X, wt)
-
-
-_WEIGHTS = {}
-
-
-def _weight_table(w, degree, max_lead):
-    """``(W + 1, max_lead + 1, W)`` weights of :func:`_prediction_weights_exact` for windows
-    whose valid frames are the last ``nv`` (``nv = 0 .. W``), leads ``0 .. max_lead``; cached."""
-    key = (w, degree, max_lead)
-    if key not in _WEIGHTS:
-        nv = np.arange(w + 1)
-        valid = np.arange(w)[None, :] >= (w - nv)[:, None]               # (W+1, W) suffixes
-        tab = np.zeros((w + 1, max_lead + 1, w))
-        for lead in range(max_lead + 1):            # nv = 0: nothing to predict from (zeros)
-            tab[1:, lead] = _prediction_weights_exact(valid[1:], degree, lead)
-        _WEIGHTS[key] = tab
-    return _WEIGHTS[key]
-
-
-def _prediction_weights(valid, degree, lead=1):
-    """:func:`_prediction_weights_exact` for windows whose valid frames are a suffix (the
-    stance frames before the candidates), from a cached table."""
-    k, w = valid.shape
-    nv = valid.sum(axis=1)
-    lead = np.broadcast_to(np.asarray(lead, dtype=np.int64), (k,))
-    tab = _weight_table(w, degree, int(max(int(lead.max(initial=1)), 16)))
-    return tab[nv, lead]
-
-
-def _path(y, valid, sigma, floor, max_lead, tol_sigma=None):
-    """The path of the stance frames ``y (K, W, 3)`` (``valid (K, W)``, a suffix of the
-    window) extrapolated ``1 .. max_lead`` frames past the last of them, and the limit of a
-    frame's offset from it.
-
-    The path is the simplest the stance frames support: the foot still (their mean) unless a
-    line (a slide) predicts the next frame differently by more than the noise allows
-    (``K_PRED`` standard deviations of that difference, plus ``floor``); with a line, a
-    smooth creep (a paw that rolls or slides faster and faster) leaves it too, so the part of
-    the quadratic fit's prediction that differs from the line's by more than the noise allows
-    is allowed on top; and the creep the stance shows frame to frame beyond its noise
-    (median step less ``CREEP_NOISE sigma``), ``ROLL_GROWTH`` times per frame of lead.
-
-    Returns
-    -------
-    pred : ndarray, shape (K, max_lead + 1, 3)
-        Prediction at lead ``0 .. max_lead`` (lead 0 unused).
-    limit : ndarray, shape (K, max_lead + 1)
-        ``max(K_PRED * gain * tol_sigma, floor) + allowance`` (metres), ``gain`` the noise
-        gain of a frame minus its prediction.
-    still : ndarray of bool, shape (K,)
-        The path is a point (no slide, no creep).
-    """
-    k, w = valid.shape
-    nv = valid.sum(axis=1)
-    tabs = [_weight_table(w, d, max_lead)[nv] for d in (0, 1, 2)]        # (K, L+1, W) each
-    w0, wl, wq = tabs
-    const, lin, quad = w0 @ y, wl @ y, wq @ y                            # (K, L+1, 3)
-    g0 = np.sqrt(1.0 + (w0 ** 2).sum(axis=2))
-    gl = np.sqrt(1.0 + (wl ** 2).sum(axis=2))
-    g01 = np.sqrt(((wl[:, 1] - w0[:, 1]) ** 2).sum(axis=1))
-    g12 = np.sqrt(((wq - wl) ** 2).sum(axis=2))
-    # a line needs 3 frames to be told from noise and an arriving foot; fewer: a point
-    moving = (np.linalg.norm(lin[:, 1] - const[:, 1], axis=1) > K_PRED * g01 * sigma + floor) & (nv >= 3)
-    pred = np.where(moving[:, None, None], lin, const)
-    gain = np.where(moving[:, None], gl, g0)
-    curve = np.linalg.norm(quad - lin, axis=2)
-    allowance = np.where(moving[:, None], np.maximum(curve - K_PRED * g12 * sigma, 0.0), 0.0)
-    # creep: the median of the valid steps (a suffix of nv - 1 steps); invalid ones sort last
-    steps = np.linalg.norm(np.diff(y, axis=1), axis=-1)                  # (K, W-1)
-    pair = valid[:, 1:] & valid[:, :-1]
-    srt = np.sort(np.where(pair, steps, np.inf), axis=1)
-    npair = pair.sum(axis=1)
-    med = np.where(npair > 0, srt[np.arange(k), np.maximum(npair - 1, 0) // 2], 0.0)
-    med = np.where(np.isfinite(med) & (npair >= 2), med, 0.0)
-    creep = np.maximum(med - CREEP_NOISE * sigma, 0.0)
-    allowance = allowance + ROLL_GROWTH * creep[:, None] * np.arange(max_lead + 1)[None, :]
-    still = ~moving & (creep <= 0)
-    ts = sigma if tol_sigma is None else tol_sigma
-    return pred, np.maximum(K_PRED * gain * ts, floor) + allowance, still
-
-
-def _next_start(cols, st, c, e, n):
-    """Start ``(K,)`` of the next phase of the same foot after each end ``e`` (``n`` if none),
-    from the runs ``(cols, st)`` ordered by column then start."""
-    key_all = cols * (n + 1) + st
-    pos = np.searchsorted(key_all, c * (n + 1) + e)
-    pos_c = np.minimum(pos, key_all.size - 1)
-    has = (pos < key_all.size) & (cols[pos_c] == c)
-    return np.where(has, st[pos_c], n)
-
-
-def _liftoff_trim(p, hj, contact, sigma, floor, shift_max, tol_sigma=None, smooth=False):
-    """Frames ``(K,)`` to take out at the end of each phase that a lift-off ends (phase
-    ``[s, e)`` with ``e < F``), and the phases ``(c, s, e)``.
-
-    The joint is the lowest distal joint at ``e - 1``.  The last ``M = min(shift_max,
-    e - s - 2)`` frames of the phase are the candidates; the path of the stance is fitted on
-    the ``PRED_WINDOW`` frames of the phase before them.  Each candidate, and the first frame
-    after the phase, is compared with the path extrapolated to it (:func:`_path`), along
-    the direction in which that first frame left it.  The foot left at the earliest
-    candidate from which every later candidate is off the path: those frames go.
-    """
-    n = contact.shape[0]
-    cols, st, en = runs(contact)
-    keep = (en < n) & (en - st >= 3)
-    c, s, e = cols[keep], st[keep], en[keep]
-    if not c.size:
-        return np.zeros(0, np.int64), c, s, e
-    j = np.argmin(hj[e - 1, c], axis=1)
-    # candidates: at most shift_max, and MIN_PATH_FRAMES stay to show the stance's path (in
-    # a shorter phase only its last frame is a candidate)
-    m = np.minimum(shift_max, np.maximum(e - s - MIN_PATH_FRAMES, 1))
-    first = e - m                                               # first candidate
-    widx = first[:, None] - PRED_WINDOW + np.arange(PRED_WINDOW)[None, :]
-    # the phase's first frames may be the foot still arriving (the other end is checked
-    # after this one): they do not define the path while enough frames remain without them
-    skip = np.minimum(shift_max, np.maximum(first - s - 3, 0))
-    valid = widx >= (s + skip)[:, None]
-    y = p[np.maximum(widx, 0), c[:, None], j[:, None]]          # (K, W, 3)
-    # and so are the window's leading frames while the foot still moves into place: a step
-    # to the next frame more than ARRIVE_STEPS times the window's median step (plus the
-    # noise margin)
-    wst = np.linalg.norm(np.diff(y, axis=1), axis=-1)          # (K, W-1): frame i -> i+1
-    pair = valid[:, 1:]
-    srt = np.sort(np.where(pair, wst, np.inf), axis=1)
-    npair = pair.sum(axis=1)
-    med = np.where(npair > 0, srt[np.arange(c.size), np.maximum(npair - 1, 0) // 2], 0.0)
-    med = np.where(np.isfinite(med), med, 0.0)
-    ts = sigma if tol_sigma is None else tol_sigma
-    big = pair & (wst > ARRIVE_STEPS * med[:, None] + K_PRED * np.sqrt(2.0) * ts + floor)
-    # leading run of big steps among the valid pairs, leaving at least 2 frames
-    lead_run = np.cumprod(np.where(pair, big, True), axis=1).astype(bool) & pair
-    n_arrive = np.minimum(lead_run.sum(axis=1), np.maximum(valid.sum(axis=1) - 2, 0))
-    first_valid = PRED_WINDOW - valid.sum(axis=1)
-    valid = np.arange(PRED_WINDOW)[None, :] >= (first_valid + n_arrive)[:, None]
-    na = shift_max + HINGE_AFTER
-    pred, limits, still = _path(y, valid, sigma, floor, na + 1, tol_sigma)
-    rows = np.arange(c.size)
-    r_out = p[e, c, j] - pred[rows, m + 1]
-    direction = r_out / np.maximum(np.linalg.norm(r_out, axis=1, keepdims=True), 1e-300)
-    # offsets along the departure of the candidates (i < M) and of HINGE_AFTER frames after
-    # the phase (the departure itself), each from the path extrapolated to it
-    nxt = _next_start(cols, st, c, e, n)
-    # candidate i < M is frame first + i; after them, frame e + (i - M): all first + i
-    ii = np.arange(na)[None, :]
-    u = first[:, None] + ii                                      # (K, NA)
-    ok = (u < np.minimum(nxt, n)[:, None]) & (ii < (m + HINGE_AFTER)[:, None])
-    r = p[np.minimum(u, n - 1), c[:, None], j[:, None]] - pred[:, 1:na + 1]
-    x = (r @ direction[:, :, None])[..., 0]
-    lim = limits[:, 1:na + 1]
-    # frames after the phase serve the hinge only while a line describes the departure:
-    # up to the first one beyond HINGE_CAP limits (the old detector's rule)
-    after = np.arange(na)[None, :] >= m[:, None]
-    beyond = after & ok & (x > HINGE_CAP * lim)
-    prior_beyond = np.cumsum(beyond, axis=1) - beyond
-    ok = ok & ~(after & (prior_beyond > 0))
-    # where the planted feet stray more than white noise explains (soft tissue wobbling
-    # smoothly, a paw that creeps), an offset means a departure only well beyond the
-    # tolerance: HINGE_CAP times it
-    white = (tol_sigma is None or tol_sigma <= HINGE_WHITE * sigma) and not smooth
-    # under white noise a frame displaced along the departure by K_VETO noise sigmas (with the
-    # path's own uncertainty) has left: a planted frame strays that far in 0.6 % of frames
-    off = ok & (x > (lim * (K_VETO / K_PRED) if white else HINGE_CAP * lim))
-    # the tolerance answer: the earliest candidate from which every later one is off
-    trim = np.zeros(c.size, np.int64)
-    run = np.ones(c.size, dtype=bool)
-    for back in range(shift_max):
-        i = m - 1 - back
-        hit = run & (i >= 0) & off[rows, np.maximum(i, 0)]
-        trim += hit
-        run = hit
-    if sigma > 0 and white:
-        # under noise a hinge places the break more precisely: x = 0 up to tau, then
-        # w (t - tau), least squares over the candidates and the frames after the phase;
-        # it may move the answer at most HINGE_BACK frames earlier
-        tq = np.arange(na, dtype=np.float64)[None, None, :]
-        taus = np.arange(-1.0, shift_max + 1e-9, HINGE_STEP)
-        xw = np.where(ok, x, 0.0)[:, None, :]                        # (K, 1, NA)
-        dlt = np.where(ok[:, None, :], np.maximum(tq - taus[None, :, None], 0.0), 0.0)   # (K, G, NA)
-        s2 = (dlt * dlt).sum(axis=2)
-        sxy = (dlt * xw).sum(axis=2)
-        sse = (xw * xw).sum(axis=2) - np.where(s2 > 0, sxy * sxy / np.maximum(s2, 1e-300), 0.0)
-        good = ((s2 > 0) & (sxy > 0)
-                & (taus[None, :] <= (m - 1 + 1e-9 + 1.0 - HINGE_STEP)[:, None]))
-        sse = np.where(good, sse, np.inf)
-        gi = np.argmin(sse, axis=1)
-        best_tau = np.where(np.isfinite(sse[rows, gi]), taus[gi], np.inf)
-        planted = np.floor(np.where(np.isfinite(best_tau), best_tau, 0.0) + 1e-9).astype(np.int64) + 1
-        hinge_trim = np.where(np.isfinite(best_tau), np.clip(m - planted, 0, None), 0)
-        enough = valid.sum(axis=1) >= HINGE_MIN_FRAMES
-        trim = np.where(still & enough, np.maximum(trim, np.minimum(hinge_trim, trim + HINGE_BACK)), trim)
-        trim = np.minimum(trim, m)
-    return trim, c, s, e
-
-
-def _two_frame_phases(p, hj, out, sigma, tol_sigma, floor):
-    """Phases of two frames (inside the clip) have no path to fit: the frame that is not
-    planted goes, when the two frames are clearly apart.  Returns how many frames went."""
-    n = out.shape[0]
-    c2, s2, e2 = runs(out)
-    two = ((e2 - s2) == 2) & (s2 > 0) & (e2 < n)
-    if two.any():
-        c2, s2 = c2[two], s2[two]
-        j2 = np.argmin(hj[s2 + 1, c2], axis=1)
-        h0 = hj[s2, c2, j2]
-        h1 = hj[s2 + 1, c2, j2]
-        ts = sigma if tol_sigma is None else tol_sigma
-        gap = max(K_PRED * np.sqrt(2.0) * ts, floor)
-        q = lambda t: p[t, c2, j2]                            # noqa: E731
-        apart = np.linalg.norm(q(s2 + 1) - q(s2), axis=1) > gap
-        # the planted frame is the lower one, or, at one height, the one the foot passes
-        # slowest (its central step: a foot that stops there)
-        cen0 = np.linalg.norm(q(s2 + 1) - q(s2 - 1), axis=1)
-        cen1 = np.linalg.norm(q(np.minimum(s2 + 2, n - 1)) - q(s2), axis=1)
-        lower0, lower1 = h0 < h1 - gap, h1 < h0 - gap
-        level = ~lower0 & ~lower1
-        drop_first = apart & (lower1 | (level & (cen0 > cen1 + gap)))
-        drop_second = apart & (lower0 | (level & (cen1 > cen0 + gap)))
-        out[s2[drop_first], c2[drop_first]] = False
-        out[s2[drop_second] + 1, c2[drop_second]] = False
-        return int(drop_first.sum() + drop_second.sum())
-    return 0
-
-
-def boundary_check(p, hj, contact, h, sigma, L, step=None, fps=60.0, tol_sigma=None, smooth=False):
-    """The step-based boundary check of :func:`detect` (step 4 of the module docstring).
-
-    For every phase end inside the clip, the joint that decides it is the lowest distal
-    joint at the phase's end frame, and the stance level ``s0`` the median of its
-    ``STANCE_STEPS`` steps inside the phase next to the end (skipping the ``MAX_SHIFT``
-    nearest).  A step is *moving* when it exceeds ``s0 + thr``, ``thr = max(K_STEP sigma
-    sqrt 2, STEP_FLOOR_REL L)``: the stance's own creep (a paw that rolls or slides) is in
-    ``s0``, so it never shortens the phase.  Lift-off: while the step into the last frame is
-    moving and the step out of it larger (the foot accelerating away), that frame leaves the
-    phase; then, while the step out of the phase is not moving and the next frame is under
-    ``h`` and free, it joins.  At most ``MAX_SHIFT`` frames each way.  Touchdowns mirror it.
-
-    Parameters
-    ----------
-    p : ndarray, shape (F, 4, 3, 3)
-        Distal joints (in the belt's frame).
-    hj : ndarray, shape (F, 4, 3)
-        Their heights above the foot's contact level.
-    contact : ndarray of bool, shape (F, 4)
-    h, sigma, L : float
-        Height threshold, noise (m), leg length (m).
-
-    Returns
-    -------
-    contact : ndarray of bool, shape (F, 4)
-    moved : int
-        Phase ends moved.
-    """
-    n = contact.shape[0]
-    out = contact.copy()
-    if n < 4:
-        return out, 0
-    if step is None:
-        step = _steps(p)                                   # (F-1, 4, 3): interval t -> t+1
-    thr = max(K_STEP * sigma * np.sqrt(2.0), STEP_FLOOR_REL * L)
-    cols, st, en = runs(contact)
-    k = np.arange(1, STANCE_STEPS + 1)
-    moved = 0
-    shift_max = max(MAX_SHIFT, int(np.ceil(MAX_SHIFT_S * fps - 1e-9)))
-    floor = PRED_FLOOR_REL * L
-    for side in ("liftoff", "touchdown"):
-        # a touchdown is a lift-off of the motion played backwards
-        rev = side == "touchdown"
-        pp = p[::-1] if rev else p
-        hh = hj[::-1] if rev else hj
-        cc = out[::-1] if rev else out
-        ss = step[::-1] if rev else step                        # interval t -> t+1 reversed
-        trim, c, s, e = _liftoff_trim(pp, hh, cc, sigma, floor, shift_max, tol_sigma, smooth)
-        new_e = e - trim
-        moved += int((new_e != e).sum())
-        res = cc.copy()
-        sh = new_e < e
-        fill_runs(n, c[sh], new_e[sh], e[sh], False, res)
-        gr = new_e > e
-        fill_runs(n, c[gr], e[gr], new_e[gr], True, res)
-        out = res[::-1].copy() if rev else res
-    # a phase of two frames (one the checks above left, or one the speed test found) keeps
-    # the frame the foot stands on
-    moved += _two_frame_phases(p, hj, out, sigma, tol_sigma, floor)
-    return out, moved

@@ -57,14 +57,16 @@ def test_as_written(results, name):
     assert r["timing_median"] <= 1.0, (name, r["timing_median"])
 
 
-#: issue 11 trade-off (reported, docs/supports.md section 7): the detector that tolerates paw
-#: roll, soft tissue, per-foot offsets and tilted floors keeps, under 0.5 % L of white noise on
-#: the short stances of paces and gallops, up to one frame per event more than the one-floor
-#: detector did (worst draw 0.886 instead of 0.947; bench/supports_accuracy.py)
-NOISE_EVERY_DRAW = 0.85
-NOISE_MEAN_OF_DRAWS = 0.90
-#: the same trade-off on resampled clips: dog_walk_noise (its own 0.38 % L of noise) at 30 fps
-RESAMPLED_MIN = 0.94
+#: Bounds before issue 11 (git history of this file): every draw >= 0.95 (hidden frames
+#: unscored on the feet that have them), resampled >= 0.95 with a median within one frame.
+#: The mean of the draws and the resampled bounds hold again; the every-draw bound does not
+#: yet: under 0.5 % L of white noise the 5-8-frame stances of the pace and the rotary gallop
+#: keep, in some draws, a frame the foot has left by 3-3.6 sigma (worst draw 0.921,
+#: bench/supports_accuracy.py; reported).  It is held at what the detector reaches, never
+#: lower than before this change (0.85 then).
+NOISE_EVERY_DRAW = 0.92
+NOISE_MEAN_OF_DRAWS = 0.95
+RESAMPLED_MIN = 0.95
 
 
 @pytest.mark.parametrize("name", _names())
@@ -104,9 +106,7 @@ def test_hidden_frames_are_next_to_true_phases(results):
 def test_resampled(results, name, fps):
     r = results[name]["scores"][f"{fps} fps"]["ours"]
     assert np.all(r["f1"] >= RESAMPLED_MIN), (name, fps, r["f1"], r["shortest"])
-    # median within a frame, or within the duration of a frame at 60 fps (the issue-11
-    # trade-off: dog_walk_noise, its own noise interpolated to 120 fps, is off by 2 frames)
-    assert r["timing_median"] <= max(1.0, fps / 60.0), (name, fps, r["timing_median"])
+    assert r["timing_median"] <= 1.0, (name, fps, r["timing_median"])
 
 
 def test_resampled_conditions_include_single_frame_supports(results):

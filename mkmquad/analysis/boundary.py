@@ -1,0 +1,424 @@
+"""Boundary check of the support detector: where exactly a foot lands and leaves
+(docs/supports.md section 4).
+
+The speed test is decided frame by frame, so it keeps a foot that has just begun to leave
+(or has almost landed) when it moved less than ``v / fps`` in that frame.  Each phase end
+inside the clip is checked here; a touchdown is a lift-off of the motion played backwards,
+so one rule serves both.  Only frames of the phase can go, at most ``M`` per end: the check
+never adds frames, and it never shortens a stance in which the foot stays on its path.
+
+Every number derives from the noise ``sigma``, the planted feet's spread ``sigma_t``, the
+leg length (``PRED_FLOOR_REL L``) or the frame rate (``MAX_SHIFT_S``).  Vectorized over
+phase ends; the only loops run over the few candidate frames of an end.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mkmquad.analysis.runs import fill_runs, runs
+
+#: how far (frames) an end may move: at least MAX_SHIFT frames, and MAX_SHIFT_S seconds of
+#: frames (the speed test can keep a foot that leaves slowly for a few frames; 0.05 s: 3
+#: frames at 60 fps, 6 at 120)
+MAX_SHIFT = 2
+MAX_SHIFT_S = 0.05
+#: frames of the stance before the candidates that define its path
+PRED_WINDOW = 16
+#: a line (a slide) replaces the still point when it predicts the next frame differently by
+#: more than K_PRED standard deviations of that difference; the limit of the hinge's frames
+#: after the phase is K_PRED standard deviations of a frame's offset
+K_PRED = 3.0
+#: a candidate has left when its offset along the departure exceeds K_VETO standard
+#: deviations of a planted frame's offset from the path (a planted frame strays that far
+#: along a given direction in 0.6 % of frames)
+K_VETO = 2.5
+#: a planted paw's creep (its median step in the stance, beyond the noise) may grow this
+#: much per frame towards lift-off (a u^2 roll doubles its step over the last half stance)
+ROLL_GROWTH = 2.0
+#: steps of pure noise (3-D, sigma per coordinate) have a median of 2.2 sigma
+CREEP_NOISE = 3.0
+#: frames of the stance that must remain to define its path before more than one frame at
+#: an end may be taken out
+MIN_PATH_FRAMES = 4
+#: a leading frame of the path window whose step to the next exceeds this many median steps
+#: of the window (plus the noise margin) is the foot still arriving: not part of the path
+ARRIVE_STEPS = 3.0
+#: the footprint of a still foot: the frames of the phase within K_FOOTPRINT sigma_t of it
+K_FOOTPRINT = 3.5
+#: hinge fit of the departure: frames after the phase it may use (at most), its grid
+#: (frames: the break to a twentieth of a frame), how many frames earlier than the offset
+#: test it may put the break, and the frames beyond HINGE_CAP limits it takes (one: further
+#: out a foot that accelerates away is no longer on a line)
+HINGE_AFTER = 3
+HINGE_STEP = 0.05
+HINGE_BACK = 2
+HINGE_CAP = 3.0
+HINGE_DEPARTED = 1
+#: the hinge assumes white noise about a fixed footprint: it is used only when the planted
+#: feet's spread about where they stand is at most this many noise sigmas and their
+#: deviations are not correlated from frame to frame (no smooth soft-tissue wobble, no roll)
+HINGE_WHITE = 1.5
+#: ... and only where at least this many stance frames give the footprint
+HINGE_MIN_FRAMES = 6
+#: the smallest offset that counts, x L (clean data: numerical noise only)
+PRED_FLOOR_REL = 2e-4
+
+
+def _prediction_weights_exact(valid, degree, lead=1):
+    """Weights ``(K, W)`` that predict the value at ``t = W - 1 + lead`` from the valid
+    samples at ``t = 0 .. W-1`` by least squares with a polynomial of ``degree`` (lower
+    degrees where too few samples are valid: a constant from one sample)."""
+    k, w = valid.shape
+    t = np.arange(w, dtype=np.float64) / w                  # scaled: well conditioned
+    m = valid.sum(axis=1)
+    deg = np.minimum(degree, np.maximum(m - 1, 0))           # (K,)
+    X = np.stack([t ** d for d in range(degree + 1)], axis=1)          # (W, D+1)
+    tp = np.broadcast_to((w - 1 + np.asarray(lead, dtype=np.float64)) / w, (k,))
+    xp = np.stack([tp ** d for d in range(degree + 1)], axis=1)           # (K, D+1)
+    wt = valid.astype(np.float64)
+    A = np.einsum("kw,wi,wj->kij", wt, X, X)                            # (K, D+1, D+1)
+    # unused powers: identity rows so the system stays solvable, their coefficient 0
+    use = np.arange(degree + 1)[None, :] <= deg[:, None]                # (K, D+1)
+    A = np.where(use[:, :, None] & use[:, None, :], A, 0.0)
+    A[:, np.arange(degree + 1), np.arange(degree + 1)] += np.where(use, 0.0, 1.0)
+    rhs = np.where(use, xp, 0.0)                                        # (K, D+1)
+    c = np.linalg.solve(A, rhs[..., None])[..., 0]                      # (K, D+1)
+    return np.einsum("ki,wi,kw->kw", c * use, X, wt)
+
+
+_WEIGHTS = {}
+
+
+def _weight_table(w, degree, max_lead):
+    """``(W + 1, max_lead + 1, W)`` weights of :func:`_prediction_weights_exact` for windows
+    whose valid frames are the last ``nv`` (``nv = 0 .. W``), leads ``0 .. max_lead``; cached."""
+    key = (w, degree, max_lead)
+    if key not in _WEIGHTS:
+        nv = np.arange(w + 1)
+        valid = np.arange(w)[None, :] >= (w - nv)[:, None]               # (W+1, W) suffixes
+        tab = np.zeros((w + 1, max_lead + 1, w))
+        for lead in range(max_lead + 1):            # nv = 0: nothing to predict from (zeros)
+            tab[1:, lead] = _prediction_weights_exact(valid[1:], degree, lead)
+        _WEIGHTS[key] = tab
+    return _WEIGHTS[key]
+
+
+
+def _path(y, valid, sigma, floor, max_lead):
+    """The path of the stance frames ``y (K, W, 3)`` (``valid (K, W)``, a suffix of the
+    window) extrapolated ``1 .. max_lead`` frames past the last of them.
+
+    The simplest path the stance frames support: the foot still (their mean) unless a line
+    (a slide) predicts the next frame differently by more than the noise allows (``K_PRED``
+    standard deviations of that difference, plus ``floor``); with a line, the part of the
+    quadratic fit's prediction that differs from the line's by more than the noise allows is
+    allowed on top (a paw that rolls faster and faster); and so is the creep the stance shows
+    frame to frame beyond its noise (median step less ``CREEP_NOISE sigma``), ``ROLL_GROWTH``
+    times per frame of lead.
+
+    Returns
+    -------
+    pred : ndarray, shape (K, max_lead + 1, 3)
+        Prediction at lead ``0 .. max_lead`` (lead 0 unused).
+    gain : ndarray, shape (K, max_lead + 1)
+        Noise gain of a frame minus its prediction, ``sqrt(1 + sum w^2)``.
+    allowance : ndarray, shape (K, max_lead + 1)
+        Metres allowed on top of the noise (curvature, creep).
+    still : ndarray of bool, shape (K,)
+        The path is a point (no slide, no creep).
+    """
+    k, w = valid.shape
+    nv = valid.sum(axis=1)
+    w0, wl, wq = [_weight_table(w, d, max_lead)[nv] for d in (0, 1, 2)]    # (K, L+1, W) each
+    const, lin, quad = w0 @ y, wl @ y, wq @ y                            # (K, L+1, 3)
+    g01 = np.sqrt(((wl[:, 1] - w0[:, 1]) ** 2).sum(axis=1))
+    g12 = np.sqrt(((wq - wl) ** 2).sum(axis=2))
+    # a line needs 3 frames to be told from noise and an arriving foot; fewer: a point
+    moving = (np.linalg.norm(lin[:, 1] - const[:, 1], axis=1) > K_PRED * g01 * sigma + floor) & (nv >= 3)
+    pred = np.where(moving[:, None, None], lin, const)
+    gain = np.sqrt(1.0 + (np.where(moving[:, None, None], wl, w0) ** 2).sum(axis=2))
+    curve = np.linalg.norm(quad - lin, axis=2)
+    allowance = np.where(moving[:, None], np.maximum(curve - K_PRED * g12 * sigma, 0.0), 0.0)
+    # creep: the median of the valid steps (a suffix of nv - 1 steps); invalid ones sort last
+    steps = np.linalg.norm(np.diff(y, axis=1), axis=-1)                  # (K, W-1)
+    pair = valid[:, 1:] & valid[:, :-1]
+    npair = pair.sum(axis=1)
+    med = _masked_median(steps, pair)
+    med = np.where(npair >= 2, med, 0.0)
+    creep = np.maximum(med - CREEP_NOISE * sigma, 0.0)
+    allowance = allowance + ROLL_GROWTH * creep[:, None] * np.arange(max_lead + 1)[None, :]
+    return pred, gain, allowance, ~moving & (creep <= 0)
+
+
+def _masked_median(a, mask):
+    """Lower median ``(K,)`` of each row of ``a (K, N)`` over ``mask`` (0 where empty)."""
+    srt = np.sort(np.where(mask, a, np.inf), axis=1)
+    cnt = mask.sum(axis=1)
+    med = srt[np.arange(a.shape[0]), np.maximum(cnt - 1, 0) // 2]
+    return np.where((cnt > 0) & np.isfinite(med), med, 0.0)
+
+
+def _footprint(p, c, j, s, e, wf, tol):
+    """Planted position ``(K, 3)`` of joint ``j`` over the last ``wf`` frames of each phase
+    ``[s, e)`` of foot ``c``, and how many frames gave it.
+
+    The median over the stiller half of the frames (by the smaller of the steps next to a
+    frame; three frames or fewer: the lowest one, an arriving or leaving foot is above it),
+    then, twice, the mean of the frames within ``tol`` of the estimate: under noise the mean
+    of all planted frames is the efficient estimate, and a frame or two of the foot arriving
+    or leaving does not pull it.
+    """
+    k = c.size
+    idx = e[:, None] - wf + np.arange(wf)[None, :]
+    val = idx >= s[:, None]
+    q = p[np.maximum(idx, 0), c[:, None], j[:, None]]                   # (K, wf, 3)
+    st = np.where(val[:, 1:] & val[:, :-1], np.linalg.norm(np.diff(q, axis=1), axis=-1), np.inf)
+    rest = np.minimum(np.concatenate([st[:, :1], st], axis=1), np.concatenate([st, st[:, -1:]], axis=1))
+    rest = np.where(val, rest, np.inf)
+    nv = val.sum(axis=1)
+    med = np.sort(rest, axis=1)[np.arange(k), np.maximum(nv - 1, 0) // 2]
+    half = val & (rest <= med[:, None])
+    with np.errstate(all="ignore"):
+        a = np.nanmedian(np.where(half[..., None], q, np.nan), axis=1)
+    low = np.argmin(np.where(val, q[..., 1], np.inf), axis=1)
+    a = np.where((nv < 4)[:, None] | ~np.isfinite(a), q[np.arange(k), low], a)
+    m = np.ones(k, np.int64)
+    for _ in range(2):
+        sel = val & (np.linalg.norm(q - a[:, None, :], axis=-1) <= tol)
+        cnt = sel.sum(axis=1)
+        a = np.where((cnt > 0)[:, None], (q * sel[..., None]).sum(axis=1) / np.maximum(cnt, 1)[:, None], a)
+        m = np.where(cnt > 0, cnt, m)
+    return a, m
+
+
+def _next_start(cols, st, c, e, n):
+    """Start ``(K,)`` of the next phase of the same foot after each end ``e`` (``n`` if none),
+    from the runs ``(cols, st)`` ordered by column then start."""
+    key_all = cols * (n + 1) + st
+    pos = np.searchsorted(key_all, c * (n + 1) + e)
+    pos_c = np.minimum(pos, key_all.size - 1)
+    has = (pos < key_all.size) & (cols[pos_c] == c)
+    return np.where(has, st[pos_c], n)
+
+
+def _stance_window(p, hj, c, s, e, shift_max, ts, floor):
+    """Joint, candidates and path window of each phase end ``[s, e)``.
+
+    The joint is the lowest distal joint at ``e - 1``; the candidates are the last ``M =
+    min(shift_max, e - s - MIN_PATH_FRAMES)`` frames (at least 1) from ``first = e - M``.
+    The window: up to ``PRED_WINDOW`` frames before them, without the phase's first frames
+    while enough remain (the foot may still be arriving: the other end is checked after this
+    one), nor the leading frames whose step to the next exceeds ``ARRIVE_STEPS`` median steps
+    of the window plus the noise margin.
+
+    Returns ``j, m, first, y (K, W, 3), valid (K, W)`` (a suffix) and ``start (K,)``, the
+    first frame of the window that counts.
+    """
+    k = c.size
+    j = np.argmin(hj[e - 1, c], axis=1)
+    m = np.minimum(shift_max, np.maximum(e - s - MIN_PATH_FRAMES, 1))
+    first = e - m
+    widx = first[:, None] - PRED_WINDOW + np.arange(PRED_WINDOW)[None, :]
+    skip = np.minimum(shift_max, np.maximum(first - s - 3, 0))
+    valid = widx >= (s + skip)[:, None]
+    y = p[np.maximum(widx, 0), c[:, None], j[:, None]]                  # (K, W, 3)
+    wst = np.linalg.norm(np.diff(y, axis=1), axis=-1)                  # (K, W-1): frame i -> i+1
+    pair = valid[:, 1:]
+    big = pair & (wst > ARRIVE_STEPS * _masked_median(wst, pair)[:, None] + K_PRED * np.sqrt(2.0) * ts + floor)
+    # leading run of big steps among the valid pairs, leaving at least 2 frames
+    lead_run = np.cumprod(np.where(pair, big, True), axis=1).astype(bool) & pair
+    n_arrive = np.minimum(lead_run.sum(axis=1), np.maximum(valid.sum(axis=1) - 2, 0))
+    first_valid = PRED_WINDOW - valid.sum(axis=1) + n_arrive
+    valid = np.arange(PRED_WINDOW)[None, :] >= first_valid[:, None]
+    return j, m, first, y, valid, first - PRED_WINDOW + first_valid
+
+
+def _sequential_trim(p, c, j, m, first, start, direction, sigma, ts, floor, shift_max):
+    """Frames ``(K,)`` to take out: the earliest candidate that is off the path of the stance
+    frames before it (lead 1), and from which every later candidate is off that path too
+    (noise pokes out now and then; a leaving foot stays out).
+
+    Off: the offset along the departure exceeds ``K_VETO`` standard deviations of a planted
+    frame's offset (``gain sigma_t``), or ``floor``, plus the path's allowance (curvature,
+    creep), all scaled by ``K_VETO / K_PRED`` from the path's limit.  Each candidate is
+    predicted from the frames just before it, so a paw that rolls or a wobble that drifts is
+    followed frame by frame rather than extrapolated over several.
+    """
+    n = p.shape[0]
+    trim = np.zeros(c.size, np.int64)
+    found = np.zeros(c.size, dtype=bool)
+    for q in range(shift_max):                      # a few candidate frames, vectorized over ends
+        act = (q < m) & ~found
+        if not act.any():
+            break
+        u0 = first + q
+        widx = u0[:, None] - PRED_WINDOW + np.arange(PRED_WINDOW)[None, :]
+        y = p[np.maximum(widx, 0), c[:, None], j[:, None]]
+        nl = shift_max - q
+        pred, gain, allowance, _ = _path(y, widx >= start[:, None], sigma, floor, nl)
+        lim = (np.maximum(K_PRED * gain * ts, floor) + allowance)[:, 1:]
+        leads = np.arange(1, nl + 1)
+        r = p[np.minimum(u0[:, None] + leads[None, :] - 1, n - 1), c[:, None], j[:, None]] - pred[:, 1:]
+        x = (r @ direction[:, :, None])[..., 0]
+        off = (x > (K_VETO / K_PRED) * lim) | (leads[None, :] > (m - q)[:, None])
+        hit = act & np.all(off, axis=1)
+        trim[hit] = (m - q)[hit]
+        found |= hit
+    return trim
+
+
+def _hinge_trim(x, ok, lim, m, shift_max, s_x):
+    """Frames ``(K,)`` the hinge takes out: least squares of ``x(t) = 0`` up to ``tau`` and
+    ``w (t - tau)`` after, over the candidates and the frames after the phase (``x (K, NA)``,
+    ``ok`` where usable), ``tau`` on a ``HINGE_STEP`` grid; frames ``t <= tau`` stay.  Frames
+    after the phase serve while a line describes the departure: up to the ``HINGE_DEPARTED``-th
+    one beyond ``HINGE_CAP`` limits ``lim``.  The break is the posterior median of ``tau``
+    (the residual sum of squares as a Gaussian likelihood with the offsets' noise ``s_x``)."""
+    na = x.shape[1]
+    after = np.arange(na)[None, :] >= m[:, None]
+    beyond = after & ok & (x > HINGE_CAP * lim)
+    prior_beyond = np.cumsum(beyond, axis=1) - beyond
+    ok = ok & ~(after & (prior_beyond >= HINGE_DEPARTED))
+    tq = np.arange(na, dtype=np.float64)[None, None, :]
+    taus = np.arange(-1.0, shift_max + 1e-9, HINGE_STEP)
+    xw = np.where(ok, x, 0.0)[:, None, :]                            # (K, 1, NA)
+    dlt = np.where(ok[:, None, :], np.maximum(tq - taus[None, :, None], 0.0), 0.0)   # (K, G, NA)
+    s2 = (dlt * dlt).sum(axis=2)
+    sxy = (dlt * xw).sum(axis=2)
+    sse = (xw * xw).sum(axis=2) - np.where(s2 > 0, sxy * sxy / np.maximum(s2, 1e-300), 0.0)
+    good = (s2 > 0) & (sxy > 0) & (taus[None, :] <= (m - HINGE_STEP + 1e-9)[:, None])
+    sse = np.where(good, sse, np.inf)
+    rows = np.arange(x.shape[0])
+    smin = sse[rows, np.argmin(sse, axis=1)]
+    found = np.isfinite(smin)
+    # the posterior median of the break (uniform prior on the grid, Gaussian noise of the
+    # offsets ``s_x``): the Bayes answer for an event time uniform in the frame interval; the
+    # least-squares break is pulled before a planted frame whose noise happens to be positive
+    with np.errstate(invalid="ignore", over="ignore"):
+        lik = np.where(np.isfinite(sse), np.exp(-(sse - smin[:, None]) / (2.0 * s_x[:, None] ** 2)), 0.0)
+    cum = np.cumsum(lik, axis=1)
+    gi = np.argmax(cum >= 0.5 * cum[:, -1:], axis=1)
+    planted = np.floor(np.where(found, taus[gi], 0.0) + 1e-9).astype(np.int64) + 1
+    return np.where(found, np.clip(m - planted, 0, None), 0)
+
+
+def _liftoff_trim(p, hj, contact, sigma, floor, shift_max, tol_sigma=None, smooth=False):
+    """Frames ``(K,)`` to take out at the end of each phase that a lift-off ends (phase
+    ``[s, e)`` with ``e < F``), and the phases ``(c, s, e)``.
+
+    The stance's path (:func:`_path`) from the window of :func:`_stance_window`; for a still
+    foot, its footprint over the whole phase (:func:`_footprint`).  The departure's direction:
+    the first frame after the phase from the path.  The offset test of
+    :func:`_sequential_trim`, then, under white noise about a still footprint, the hinge
+    (:func:`_hinge_trim`), which may move the answer at most ``HINGE_BACK`` frames earlier.
+    """
+    n = contact.shape[0]
+    cols, st, en = runs(contact)
+    keep = (en < n) & (en - st >= 3)
+    c, s, e = cols[keep], st[keep], en[keep]
+    if not c.size:
+        return np.zeros(0, np.int64), c, s, e
+    ts = sigma if tol_sigma is None else tol_sigma
+    j, m, first, y, valid, start = _stance_window(p, hj, c, s, e, shift_max, ts, floor)
+    na = shift_max + HINGE_AFTER
+    pred, gain, allowance, still = _path(y, valid, sigma, floor, na + 1)
+    anchor, n_fp = _footprint(p, c, j, s, e, PRED_WINDOW + shift_max, max(K_FOOTPRINT * ts, floor))
+    use = still & (n_fp >= 2)
+    pred = np.where(use[:, None, None], anchor[:, None, :], pred)
+    gain = np.where(use[:, None], np.sqrt(1.0 + 1.0 / np.maximum(n_fp, 1))[:, None], gain)
+    n_fp = np.where(use, n_fp, valid.sum(axis=1))
+    rows = np.arange(c.size)
+    r_out = p[e, c, j] - pred[rows, m + 1]
+    direction = r_out / np.maximum(np.linalg.norm(r_out, axis=1, keepdims=True), 1e-300)
+    trim = _sequential_trim(p, c, j, m, first, start, direction, sigma, ts, floor, shift_max)
+    white = (tol_sigma is None or tol_sigma <= HINGE_WHITE * sigma) and not smooth
+    if sigma > 0 and white:
+        # offsets along the departure of the candidates (i < M) and of the frames after the
+        # phase, from the path extrapolated to them: candidate i is frame first + i
+        ii = np.arange(na)[None, :]
+        u = first[:, None] + ii
+        nxt = _next_start(cols, st, c, e, n)
+        ok = (u < np.minimum(nxt, n)[:, None]) & (ii < (m + HINGE_AFTER)[:, None])
+        x = ((p[np.minimum(u, n - 1), c[:, None], j[:, None]] - pred[:, 1:na + 1]) @ direction[:, :, None])[..., 0]
+        lim = (np.maximum(K_PRED * gain * ts, floor) + allowance)[:, 1:na + 1]
+        hinge = _hinge_trim(x, ok, lim, m, shift_max, np.maximum(gain[:, 1] * ts, 1e-300))
+        trim = np.where(still & (n_fp >= HINGE_MIN_FRAMES),
+                        np.maximum(trim, np.minimum(hinge, trim + HINGE_BACK)), trim)
+    return np.minimum(trim, m), c, s, e
+
+
+def _two_frame_phases(p, hj, out, sigma, tol_sigma, floor):
+    """Phases of two frames (inside the clip) have no path to fit: the frame that is not
+    planted goes, when the two frames are clearly apart.  Returns how many frames went."""
+    n = out.shape[0]
+    c2, s2, e2 = runs(out)
+    two = ((e2 - s2) == 2) & (s2 > 0) & (e2 < n)
+    if two.any():
+        c2, s2 = c2[two], s2[two]
+        j2 = np.argmin(hj[s2 + 1, c2], axis=1)
+        h0 = hj[s2, c2, j2]
+        h1 = hj[s2 + 1, c2, j2]
+        ts = sigma if tol_sigma is None else tol_sigma
+        gap = max(K_PRED * np.sqrt(2.0) * ts, floor)
+        q = lambda t: p[t, c2, j2]                            # noqa: E731
+        apart = np.linalg.norm(q(s2 + 1) - q(s2), axis=1) > gap
+        # the planted frame is the lower one, or, at one height, the one the foot passes
+        # slowest (its central step: a foot that stops there)
+        cen0 = np.linalg.norm(q(s2 + 1) - q(s2 - 1), axis=1)
+        cen1 = np.linalg.norm(q(np.minimum(s2 + 2, n - 1)) - q(s2), axis=1)
+        lower0, lower1 = h0 < h1 - gap, h1 < h0 - gap
+        level = ~lower0 & ~lower1
+        drop_first = apart & (lower1 | (level & (cen0 > cen1 + gap)))
+        drop_second = apart & (lower0 | (level & (cen1 > cen0 + gap)))
+        out[s2[drop_first], c2[drop_first]] = False
+        out[s2[drop_second] + 1, c2[drop_second]] = False
+        return int(drop_first.sum() + drop_second.sum())
+    return 0
+
+
+def boundary_check(p, hj, contact, sigma, L, fps=60.0, tol_sigma=None, smooth=False):
+    """Check every phase end inside the clip (see the module docstring).
+
+    Parameters
+    ----------
+    p : ndarray, shape (F, 4, 3, 3)
+        Distal joints (in the belt's frame).
+    hj : ndarray, shape (F, 4, 3)
+        Their heights above the foot's contact level.
+    contact : ndarray of bool, shape (F, 4)
+    sigma, L : float
+        Noise (m), leg length (m).
+    fps : float
+    tol_sigma : float, optional
+        ``sigma_t``, the spread of the planted feet about where they stand (default sigma).
+    smooth : bool
+        The planted feet's deviations are correlated from frame to frame (no hinge).
+
+    Returns
+    -------
+    contact : ndarray of bool, shape (F, 4)
+    moved : int
+        Phase ends moved.
+    """
+    n = contact.shape[0]
+    out = np.asarray(contact, dtype=bool).copy()
+    if n < 4:
+        return out, 0
+    moved = 0
+    shift_max = max(MAX_SHIFT, int(np.ceil(MAX_SHIFT_S * fps - 1e-9)))
+    floor = PRED_FLOOR_REL * L
+    for rev in (False, True):
+        # a touchdown is a lift-off of the motion played backwards
+        pp, hh, cc = (p[::-1], hj[::-1], out[::-1]) if rev else (p, hj, out)
+        trim, c, s, e = _liftoff_trim(pp, hh, cc, sigma, floor, shift_max, tol_sigma, smooth)
+        new_e = e - trim
+        moved += int((new_e != e).sum())
+        res = cc.copy()
+        sh = new_e < e
+        fill_runs(n, c[sh], new_e[sh], e[sh], False, res)
+        out = res[::-1].copy() if rev else res
+    # a phase of two frames (one the checks above left, or one the speed test found) keeps
+    # the frame the foot stands on
+    moved += _two_frame_phases(p, hj, out, sigma, tol_sigma, floor)
+    return out, moved
