@@ -165,13 +165,15 @@ def hidden_frames(motion, rig, truth, sigma: float) -> np.ndarray:
     from the footprint by less than ``K_VETO * sigma`` in the noise-free ``motion``.
 
     For each true phase end inside the clip, the joint that decides it
-    (:func:`mkmquad.analysis.supports._contact_joint` on the noise-free motion) is compared
+    (``legacy_supports._contact_joint`` on the noise-free motion) is compared
     between the phase's last (first) frame and the frame just after (before) it.  Such a
     frame sits closer to the footprint than planted frames stray along the departure in
     0.6 % of draws: frame by frame it cannot be told from a planted one.
     """
     from mkmquad.core.contact import phases_from_mask
-    from mkmquad.analysis.supports import K_VETO, _contact_joint, foot_signals
+    from legacy_supports import _contact_joint
+    from mkmquad.analysis.boundary import K_VETO
+    from mkmquad.analysis.supports import foot_signals
     sig = foot_signals(motion, rig)
     tol = 1e-6 * sig.mean_leg_length
     n = motion.n_frames

@@ -24,8 +24,6 @@ MAX_LINES = 80
 LONG_ALLOWED = {
     "mkmquad/analysis/anatomy.py": {"classify_anatomy"},
     "mkmquad/analysis/pattern.py": {"classify_pattern"},
-    "mkmquad/analysis/stance.py": {"_liftoff_trim", "belt_velocity", "detect"},
-    "mkmquad/analysis/supports.py": {"detect_flat", "isolated_supports"},
 }
 
 

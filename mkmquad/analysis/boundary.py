@@ -23,8 +23,9 @@ from mkmquad.analysis.runs import fill_runs, runs
 #: frames at 60 fps, 6 at 120)
 MAX_SHIFT = 2
 MAX_SHIFT_S = 0.05
-#: frames of the stance before the candidates that define its path
-PRED_WINDOW = 16
+#: frames of the stance before the candidates that define its path: the gain of their mean
+#: is within 4 % of its limit (sqrt(1 + 1/12)), and a line still describes a creeping paw
+PRED_WINDOW = 12
 #: a line (a slide) replaces the still point when it predicts the next frame differently by
 #: more than K_PRED standard deviations of that difference; the limit of the hinge's frames
 #: after the phase is K_PRED standard deviations of a frame's offset
@@ -87,22 +88,39 @@ def _prediction_weights_exact(valid, degree, lead=1):
     return np.einsum("ki,wi,kw->kw", c * use, X, wt)
 
 
-_WEIGHTS = {}
+_TABLES = {}
 
 
-def _weight_table(w, degree, max_lead):
-    """``(W + 1, max_lead + 1, W)`` weights of :func:`_prediction_weights_exact` for windows
-    whose valid frames are the last ``nv`` (``nv = 0 .. W``), leads ``0 .. max_lead``; cached."""
-    key = (w, degree, max_lead)
-    if key not in _WEIGHTS:
+def _tables(w, max_lead):
+    """Prediction weights of degrees 0, 1, 2 ``(W + 1, max_lead + 1, W)`` for windows whose
+    valid frames are the last ``nv`` (``nv = 0 .. W``), leads ``0 .. max_lead``, and their
+    noise gains (they depend on ``nv`` and the lead only); cached."""
+    key = (w, max_lead)
+    if key not in _TABLES:
         nv = np.arange(w + 1)
         valid = np.arange(w)[None, :] >= (w - nv)[:, None]               # (W+1, W) suffixes
-        tab = np.zeros((w + 1, max_lead + 1, w))
-        for lead in range(max_lead + 1):            # nv = 0: nothing to predict from (zeros)
-            tab[1:, lead] = _prediction_weights_exact(valid[1:], degree, lead)
-        _WEIGHTS[key] = tab
-    return _WEIGHTS[key]
+        tabs = []
+        for degree in (0, 1, 2):
+            tab = np.zeros((w + 1, max_lead + 1, w))
+            for lead in range(max_lead + 1):        # nv = 0: nothing to predict from (zeros)
+                tab[1:, lead] = _prediction_weights_exact(valid[1:], degree, lead)
+            tabs.append(tab)
+        w0, wl, wq = tabs
+        _TABLES[key] = {"w0": w0, "wl": wl, "wq": wq,
+                        "g0": np.sqrt(1.0 + (w0 ** 2).sum(axis=2)), "gl": np.sqrt(1.0 + (wl ** 2).sum(axis=2)),
+                        "g01": np.sqrt(((wl[:, 1] - w0[:, 1]) ** 2).sum(axis=1)),
+                        "g12": np.sqrt(((wq - wl) ** 2).sum(axis=2))}
+    return _TABLES[key]
 
+
+def _norm(a):
+    """Euclidean norm over the last axis (``np.linalg.norm`` without its overhead)."""
+    return np.sqrt(np.einsum("...c,...c->...", a, a))
+
+
+def _apply(tab, nv, y):
+    """``tab[nv[k]] @ y[k]`` ``(K, L+1, 3)`` for weights ``tab (W+1, L+1, W)``."""
+    return tab[nv] @ y
 
 
 def _path(y, valid, sigma, floor, max_lead):
@@ -130,24 +148,27 @@ def _path(y, valid, sigma, floor, max_lead):
     """
     k, w = valid.shape
     nv = valid.sum(axis=1)
-    w0, wl, wq = [_weight_table(w, d, max_lead)[nv] for d in (0, 1, 2)]    # (K, L+1, W) each
-    const, lin, quad = w0 @ y, wl @ y, wq @ y                            # (K, L+1, 3)
-    g01 = np.sqrt(((wl[:, 1] - w0[:, 1]) ** 2).sum(axis=1))
-    g12 = np.sqrt(((wq - wl) ** 2).sum(axis=2))
+    tb = _tables(w, max_lead)
+    const = _apply(tb["w0"], nv, y)                                      # (K, L+1, 3)
+    lin = _apply(tb["wl"], nv, y)
     # a line needs 3 frames to be told from noise and an arriving foot; fewer: a point
-    moving = (np.linalg.norm(lin[:, 1] - const[:, 1], axis=1) > K_PRED * g01 * sigma + floor) & (nv >= 3)
-    pred = np.where(moving[:, None, None], lin, const)
-    gain = np.sqrt(1.0 + (np.where(moving[:, None, None], wl, w0) ** 2).sum(axis=2))
-    curve = np.linalg.norm(quad - lin, axis=2)
-    allowance = np.where(moving[:, None], np.maximum(curve - K_PRED * g12 * sigma, 0.0), 0.0)
+    moving = (_norm(lin[:, 1] - const[:, 1]) > K_PRED * tb["g01"][nv] * sigma + floor) & (nv >= 3)
+    pred = const
+    gain = tb["g0"][nv]
+    allowance = np.zeros((k, max_lead + 1))
+    if moving.any():
+        mv, nm = np.flatnonzero(moving), nv[moving]
+        quad = _apply(tb["wq"], nm, y[mv])
+        pred = const.copy()
+        pred[mv] = lin[mv]
+        gain = gain.copy()
+        gain[mv] = tb["gl"][nm]
+        allowance[mv] = np.maximum(_norm(quad - lin[mv]) - K_PRED * tb["g12"][nm] * sigma, 0.0)
     # creep: the median of the valid steps (a suffix of nv - 1 steps); invalid ones sort last
-    steps = np.linalg.norm(np.diff(y, axis=1), axis=-1)                  # (K, W-1)
     pair = valid[:, 1:] & valid[:, :-1]
-    npair = pair.sum(axis=1)
-    med = _masked_median(steps, pair)
-    med = np.where(npair >= 2, med, 0.0)
+    med = np.where(pair.sum(axis=1) >= 2, _masked_median(_norm(np.diff(y, axis=1)), pair), 0.0)
     creep = np.maximum(med - CREEP_NOISE * sigma, 0.0)
-    allowance = allowance + ROLL_GROWTH * creep[:, None] * np.arange(max_lead + 1)[None, :]
+    allowance += ROLL_GROWTH * creep[:, None] * np.arange(max_lead + 1)[None, :]
     return pred, gain, allowance, ~moving & (creep <= 0)
 
 
@@ -170,24 +191,29 @@ def _footprint(p, c, j, s, e, wf, tol):
     or leaving does not pull it.
     """
     k = c.size
+    rows = np.arange(k)
     idx = e[:, None] - wf + np.arange(wf)[None, :]
     val = idx >= s[:, None]
     q = p[np.maximum(idx, 0), c[:, None], j[:, None]]                   # (K, wf, 3)
-    st = np.where(val[:, 1:] & val[:, :-1], np.linalg.norm(np.diff(q, axis=1), axis=-1), np.inf)
+    st = np.where(val[:, 1:] & val[:, :-1], _norm(np.diff(q, axis=1)), np.inf)
     rest = np.minimum(np.concatenate([st[:, :1], st], axis=1), np.concatenate([st, st[:, -1:]], axis=1))
     rest = np.where(val, rest, np.inf)
     nv = val.sum(axis=1)
-    med = np.sort(rest, axis=1)[np.arange(k), np.maximum(nv - 1, 0) // 2]
+    med = np.sort(rest, axis=1)[rows, np.maximum(nv - 1, 0) // 2]
     half = val & (rest <= med[:, None])
-    with np.errstate(all="ignore"):
-        a = np.nanmedian(np.where(half[..., None], q, np.nan), axis=1)
+    # per-coordinate median of the stiller half: sorted with the others last
+    nh = half.sum(axis=1)
+    srt = np.sort(np.where(half[..., None], q, np.inf), axis=1)
+    lo_i, hi_i = np.maximum(nh - 1, 0) // 2, np.maximum(nh, 1) // 2
+    a = 0.5 * (srt[rows, lo_i] + srt[rows, hi_i])
     low = np.argmin(np.where(val, q[..., 1], np.inf), axis=1)
-    a = np.where((nv < 4)[:, None] | ~np.isfinite(a), q[np.arange(k), low], a)
+    a = np.where(((nv < 4) | (nh == 0))[:, None] | ~np.isfinite(a), q[rows, low], a)
     m = np.ones(k, np.int64)
     for _ in range(2):
-        sel = val & (np.linalg.norm(q - a[:, None, :], axis=-1) <= tol)
+        sel = val & (_norm(q - a[:, None, :]) <= tol)
         cnt = sel.sum(axis=1)
-        a = np.where((cnt > 0)[:, None], (q * sel[..., None]).sum(axis=1) / np.maximum(cnt, 1)[:, None], a)
+        a = np.where((cnt > 0)[:, None], np.einsum("kw,kwc->kc", sel.astype(np.float64), q)
+                     / np.maximum(cnt, 1)[:, None], a)
         m = np.where(cnt > 0, cnt, m)
     return a, m
 
@@ -223,7 +249,7 @@ def _stance_window(p, hj, c, s, e, shift_max, ts, floor):
     skip = np.minimum(shift_max, np.maximum(first - s - 3, 0))
     valid = widx >= (s + skip)[:, None]
     y = p[np.maximum(widx, 0), c[:, None], j[:, None]]                  # (K, W, 3)
-    wst = np.linalg.norm(np.diff(y, axis=1), axis=-1)                  # (K, W-1): frame i -> i+1
+    wst = _norm(np.diff(y, axis=1))                  # (K, W-1): frame i -> i+1
     pair = valid[:, 1:]
     big = pair & (wst > ARRIVE_STEPS * _masked_median(wst, pair)[:, None] + K_PRED * np.sqrt(2.0) * ts + floor)
     # leading run of big steps among the valid pairs, leaving at least 2 frames
@@ -245,27 +271,26 @@ def _sequential_trim(p, c, j, m, first, start, direction, sigma, ts, floor, shif
     predicted from the frames just before it, so a paw that rolls or a wobble that drifts is
     followed frame by frame rather than extrapolated over several.
     """
-    n = p.shape[0]
-    trim = np.zeros(c.size, np.int64)
-    found = np.zeros(c.size, dtype=bool)
-    for q in range(shift_max):                      # a few candidate frames, vectorized over ends
-        act = (q < m) & ~found
-        if not act.any():
-            break
-        u0 = first + q
-        widx = u0[:, None] - PRED_WINDOW + np.arange(PRED_WINDOW)[None, :]
-        y = p[np.maximum(widx, 0), c[:, None], j[:, None]]
-        nl = shift_max - q
-        pred, gain, allowance, _ = _path(y, widx >= start[:, None], sigma, floor, nl)
-        lim = (np.maximum(K_PRED * gain * ts, floor) + allowance)[:, 1:]
-        leads = np.arange(1, nl + 1)
-        r = p[np.minimum(u0[:, None] + leads[None, :] - 1, n - 1), c[:, None], j[:, None]] - pred[:, 1:]
-        x = (r @ direction[:, :, None])[..., 0]
-        off = (x > (K_VETO / K_PRED) * lim) | (leads[None, :] > (m - q)[:, None])
-        hit = act & np.all(off, axis=1)
-        trim[hit] = (m - q)[hit]
-        found |= hit
-    return trim
+    n, k, w = p.shape[0], c.size, PRED_WINDOW
+    # one window from PRED_WINDOW frames before the first candidate to the last: candidate q
+    # sees its slice [q, q + W) (all candidates at once, as K * shift_max rows)
+    widx = first[:, None] - w + np.arange(w + shift_max)[None, :]
+    big = p[np.clip(widx, 0, n - 1), c[:, None], j[:, None]]           # (K, W + S, 3)
+    qs = np.arange(shift_max)
+    sl = qs[:, None] + np.arange(w)[None, :]                           # (S, W)
+    y = big[:, sl].reshape(k * shift_max, w, 3)
+    valid = (widx[:, sl] >= start[:, None, None]).reshape(k * shift_max, w)
+    pred, gain, allowance, _ = _path(y, valid, sigma, floor, shift_max)
+    lim = (np.maximum(K_PRED * gain * ts, floor) + allowance)[:, 1:].reshape(k, shift_max, shift_max)
+    # candidate q + lead - 1 from the path of candidate q's window, lead 1 .. S
+    fr = np.minimum(qs[:, None] + qs[None, :], w + shift_max - 1 - w)              # (S, S)
+    r = big[:, w + fr] - pred[:, 1:].reshape(k, shift_max, shift_max, 3)
+    x = np.einsum("kqlc,kc->kql", r, direction)
+    past = (qs[None, :, None] + qs[None, None, :] + 1) > m[:, None, None]         # beyond the candidates
+    off = (x > (K_VETO / K_PRED) * lim) | past
+    hit = np.all(off, axis=2) & (qs[None, :] < m[:, None])                        # (K, S)
+    q0 = np.argmax(hit, axis=1)
+    return np.where(hit.any(axis=1), m - q0, 0)
 
 
 def _hinge_trim(x, ok, lim, m, shift_max, s_x):
@@ -330,7 +355,7 @@ def _liftoff_trim(p, hj, contact, sigma, floor, shift_max, tol_sigma=None, smoot
     n_fp = np.where(use, n_fp, valid.sum(axis=1))
     rows = np.arange(c.size)
     r_out = p[e, c, j] - pred[rows, m + 1]
-    direction = r_out / np.maximum(np.linalg.norm(r_out, axis=1, keepdims=True), 1e-300)
+    direction = r_out / np.maximum(_norm(r_out)[:, None], 1e-300)
     trim = _sequential_trim(p, c, j, m, first, start, direction, sigma, ts, floor, shift_max)
     white = (tol_sigma is None or tol_sigma <= HINGE_WHITE * sigma) and not smooth
     if sigma > 0 and white:
@@ -362,11 +387,11 @@ def _two_frame_phases(p, hj, out, sigma, tol_sigma, floor):
         ts = sigma if tol_sigma is None else tol_sigma
         gap = max(K_PRED * np.sqrt(2.0) * ts, floor)
         q = lambda t: p[t, c2, j2]                            # noqa: E731
-        apart = np.linalg.norm(q(s2 + 1) - q(s2), axis=1) > gap
+        apart = _norm(q(s2 + 1) - q(s2)) > gap
         # the planted frame is the lower one, or, at one height, the one the foot passes
         # slowest (its central step: a foot that stops there)
-        cen0 = np.linalg.norm(q(s2 + 1) - q(s2 - 1), axis=1)
-        cen1 = np.linalg.norm(q(np.minimum(s2 + 2, n - 1)) - q(s2), axis=1)
+        cen0 = _norm(q(s2 + 1) - q(s2 - 1))
+        cen1 = _norm(q(np.minimum(s2 + 2, n - 1)) - q(s2))
         lower0, lower1 = h0 < h1 - gap, h1 < h0 - gap
         level = ~lower0 & ~lower1
         drop_first = apart & (lower1 | (level & (cen0 > cen1 + gap)))

@@ -20,7 +20,7 @@ A foot supports where it is **still relative to the ground and low**, measured a
    neighbour outside clearly above the steps of the stance, and growing), and a frame
    outside is taken in only while its step stays at stance level: a stance in which the
    foot stays still is never shortened, however its lowest joint rolls or slides.
-5. Single-frame supports (:func:`mkmquad.analysis.supports.isolated_supports`).
+5. Single-frame supports (:func:`isolated_supports`).
 
 Every number derives from the leg length ``L``, the noise estimate ``sigma`` or the frame
 rate; all are returned in ``thresholds``.  Vectorized over frames and feet: no Python loop
@@ -110,8 +110,7 @@ def fast_leg_lengths(motion, rig, max_frames: int = 4096) -> np.ndarray:
 
 
 def isolated_supports(step, hj, contact, h, tol):
-    """Supports of one frame (the rule of :func:`mkmquad.analysis.supports.isolated_supports`,
-    docs/supports.md section 4b) from precomputed steps.
+    """Supports of one frame (docs/supports.md section 4b) from precomputed steps.
 
     ``step (F-1, 4, 3)`` steps of the distal joints, ``hj (F, 4, 3)`` their heights above the
     foot's contact level; the joint is the one lowest at ``t``.  Returns the frames to add
@@ -154,7 +153,7 @@ def isolated_supports(step, hj, contact, h, tol):
 def noise_sigma(p_low, still) -> float:
     """Position noise (metres) from second differences of the feet's lowest joints over
     still frames: lower quartile of ``|p[t+1] - 2p[t] + p[t-1]|`` / (0.3186 sqrt 6), the
-    estimator of :func:`mkmquad.analysis.supports.estimate_noise`.  ``p_low (F, 4, 3)``."""
+    estimator of the detector before issue 11 (``bench/legacy_supports.py``).  ``p_low (F, 4, 3)``."""
     if p_low.shape[0] < 3:
         return 0.0
     d2 = p_low[2:] - 2 * p_low[1:-1] + p_low[:-2]
@@ -164,65 +163,83 @@ def noise_sigma(p_low, still) -> float:
     return float(np.quantile(np.abs(d2[sel]), 0.25) / (0.3186 * np.sqrt(6.0)))
 
 
-def noise_planted(p, hj, contact, about_mean=False, min_frames=None):
-    """Position noise (metres) from the planted feet, and the number of deviations used.
+def _robust_rms(d) -> float:
+    """The robust noise estimate of the planted feet (as before issue 11):
+    a start ``s0 = 1.4826 median |d|``, the RMS of the deviations within ``NOISE_CLIP s0``
+    divided by ``NOISE_CLIP_GAIN``."""
+    d = np.abs(d.ravel())
+    if not d.size:
+        return 0.0
+    s0 = 1.4826 * float(np.median(d))
+    if s0 <= 0:
+        return s0
+    inside = d[d <= _sup.NOISE_CLIP * s0]
+    return float(np.sqrt(np.mean(inside * inside)) / _sup.NOISE_CLIP_GAIN)
 
-    For every phase of at least 6 frames (its first and last frames left out: they may be
-    arriving or leaving), the joint lowest at the middle of the phase; the deviations of its
-    coordinates from the least-squares line in time over the phase (a paw that slides or
-    rolls slowly is not noise), scaled by ``sqrt(m / (m - 2))`` for ``m`` frames, pooled.
-    Then :func:`mkmquad.analysis.supports.estimate_noise_planted`'s robust estimate: a start
-    ``s0 = 1.4826 median |d|``, the RMS of the deviations within ``NOISE_CLIP s0`` divided by
-    ``NOISE_CLIP_GAIN``.  Vectorized over phases (``np.repeat`` / ``np.add.reduceat``).
 
-    ``about_mean``: deviations from the phase's mean instead (the old detector's measure),
-    over phases of at least 3 frames (all their frames below 6): what a planted foot strays
-    from where it stands, noise, soft tissue and creep together: the tolerance of the
-    boundary check.
+def _lag1(d, same) -> float:
+    """Lag-1 correlation of deviations ``d (N, 3)`` within phases (``same (N-1,)``: a pair
+    inside one phase)."""
+    den = float(np.sum(d * d))
+    return float(np.sum(d[1:][same] * d[:-1][same]) / den) if den > 0 else 0.0
+
+
+def planted_stats(p, hj, contact) -> dict:
+    """What the planted feet do, from every phase of at least 3 frames (the first and last
+    frames of phases of 6 or more left out: they may be arriving or leaving), the joint
+    lowest at the middle of the phase.  Vectorized over phases (``np.repeat`` /
+    ``np.add.reduceat``).
+
+    Returns
+    -------
+    dict
+        ``path``: (noise, deviations, lag-1) about the least-squares line in time over each
+        phase of 6 frames or more (a paw that slides or rolls slowly is not noise), scaled by
+        ``sqrt(m / (m - 2))`` for ``m`` frames; ``mean6``: (noise, deviations) about each such
+        phase's mean, scaled by ``sqrt(m / (m - 1))``; ``mean``: (spread, deviations, lag-1,
+        lag-1 of white noise) about the mean over every phase of 3 frames or more: what a
+        planted foot strays from where it stands, noise, soft tissue and creep together.
+        Noise and spread are :func:`_robust_rms` of the deviations' coordinates.
     """
+    empty = {"path": (0.0, 0, 0.0), "mean6": (0.0, 0), "mean": (0.0, 0, 0.0, 0.0)}
     c, s, e = runs(contact)
-    ok = (e - s) >= (min_frames if min_frames is not None else (6 if not about_mean else 3))
+    ok = (e - s) >= 3
     if not ok.any():
-        return 0.0, 0
+        return empty
     c, s, e = c[ok], s[ok], e[ok]
-    inner = (e - s) >= 6                 # long phases: leave out their first and last frames
-    s, e = s + inner, e - inner
+    long = (e - s) >= 6                  # long phases: leave out their first and last frames
+    s, e = s + long, e - long
     m = e - s
     j = np.argmin(hj[(s + e) // 2, c], axis=1)
     rep = np.repeat(np.arange(c.size), m)
     start = np.concatenate([[0], np.cumsum(m)[:-1]])
     t = (np.arange(rep.size) - start[rep]).astype(np.float64)            # 0 .. m-1
     q = p[s[rep] + t.astype(np.int64), c[rep], j[rep]]                    # (N, 3)
-    tb = (m - 1) / 2.0
-    qb = np.add.reduceat(q, start, axis=0) / m[:, None]
-    dt = t - tb[rep]
-    sxx = np.add.reduceat(dt * dt, start)
-    slope = np.add.reduceat(dt[:, None] * (q - qb[rep]), start, axis=0) / sxx[:, None]
-    d = (q - qb[rep] - slope[rep] * dt[:, None]) * np.sqrt(m / (m - 2.0))[rep, None]
-    if about_mean:
-        d = (q - qb[rep]) * np.sqrt(m / (m - 1.0))[rep, None]
-    # lag-1 correlation of the deviations within phases: ~0 for white noise, near 1 for a
-    # smooth wobble (soft tissue) or creep
-    same = rep[1:] == rep[:-1]
-    den = float(np.sum(d * d))
-    noise_planted.lag1 = float(np.sum(d[1:][same] * d[:-1][same]) / den) if den > 0 else 0.0
-    # what white noise gives about the mean: E[sum d_t d_t+1] / E[sum d_t^2] = -1/m per phase
     mf = m.astype(np.float64)
-    noise_planted.lag1_white = float(np.sum(-(mf - 1.0) / mf) / np.sum(mf - 1.0)) if about_mean else 0.0
-    d = d.ravel()
-    s0 = 1.4826 * float(np.median(np.abs(d)))
-    if s0 <= 0:
-        return s0, int(d.size)
-    inside = np.abs(d) <= _sup.NOISE_CLIP * s0
-    return float(np.sqrt(np.mean(d[inside] ** 2)) / _sup.NOISE_CLIP_GAIN), int(d.size)
+    dq = q - (np.add.reduceat(q, start, axis=0) / mf[:, None])[rep]
+    dt = t - ((mf - 1) / 2.0)[rep]
+    slope = np.add.reduceat(dt[:, None] * dq, start, axis=0) / np.add.reduceat(dt * dt, start)[:, None]
+    same = rep[1:] == rep[:-1]
+    d_mean = dq * np.sqrt(mf / (mf - 1.0))[rep, None]
+    # what white noise gives about the mean: E[sum d_t d_t+1] / E[sum d_t^2] = -1/m per phase
+    white = float(np.sum(-(mf - 1.0) / mf) / np.sum(mf - 1.0))
+    out = {"mean": (_robust_rms(d_mean), int(d_mean.size), _lag1(d_mean, same), white)}
+    lr = long[rep]
+    if not lr.any():
+        return {**empty, **out}
+    d_path = ((dq - slope[rep] * dt[:, None]) * np.sqrt(mf / np.maximum(mf - 2.0, 1.0))[rep, None])[lr]
+    rl = rep[lr]
+    same_p = rl[1:] == rl[:-1]
+    out["path"] = (_robust_rms(d_path), int(d_path.size), _lag1(d_path, same_p))
+    out["mean6"] = (_robust_rms(d_mean[lr]), int(d_mean[lr].size))
+    return out
 
 
 def _lowest(p):
     """Column of the lowest joint ``(F, 4)`` and its position ``(F, 4, 3)`` of ``p (F, 4, 3, 3)``."""
-    y = p[..., 1]
-    arg = np.argmin(y, axis=2)
-    low = np.where((arg == 0)[..., None], p[:, :, 0], np.where((arg == 1)[..., None], p[:, :, 1], p[:, :, 2]))
-    return arg, low
+    arg = np.argmin(p[..., 1], axis=2)
+    flat = p.reshape(-1, p.shape[2], 3)
+    return arg, flat[np.arange(flat.shape[0]), arg.ravel()].reshape(p.shape[0], p.shape[1], 3)
 
 
 def _pick(a, arg):
@@ -281,28 +298,9 @@ def belt_velocity(low, root, fps: float, leg_length: float, noise: float = 0.0, 
     # stance feet move with the belt give or take their creep and noise: within BELT_TOL_V
     # speed thresholds of it
     tol = BELT_TOL_V * max(SPEED_REL * leg_length, K_V * noise * fps)
-    # the mode: the candidate velocity with the most low foot-frames within tol of it
-    # (stance feet all share the belt's velocity; swinging ones are spread out)
-    rng = np.random.default_rng(0)
-    pool = v if v.shape[0] <= BELT_POOL else v[rng.choice(v.shape[0], BELT_POOL, replace=False)]
-    cand = pool[:: max(1, pool.shape[0] // BELT_CANDIDATES)]
-    if forward is not None:
-        # on a belt the stance feet move backwards: a candidate moving forwards is a foot in
-        # swing (in place, swinging feet move forwards)
-        f = np.asarray(forward, dtype=np.float64)
-        back = cand @ f < 0.0
-        if not back.any():
-            return out
-        cand = cand[back]
-    d2 = ((cand[:, None, :] - pool[None, :, :]) ** 2).sum(axis=-1)
-    est = cand[int(np.argmax((d2 <= tol * tol).sum(axis=1)))]
-    share = 0.0
-    for _ in range(3):
-        near = np.linalg.norm(v - est, axis=1) <= tol
-        if not near.any():
-            return out
-        est = v[near].mean(axis=0)
-        share = float(near.mean())
+    est, share = _belt_mode(v, tol, forward)
+    if est is None:
+        return out
     speed = float(np.hypot(est[0], est[2]))
     # a cycle: the feet also swing (move off the belt); feet that slide with it all the time
     # are not walking on a treadmill
@@ -312,6 +310,35 @@ def belt_velocity(low, root, fps: float, leg_length: float, noise: float = 0.0, 
             and root_speed < IN_PLACE_ROOT_FRACTION * speed):
         out.update(in_place=True, velocity=est, speed=speed)
     return out
+
+
+def _belt_mode(v, tol, forward):
+    """The belt velocity ``(3,)`` among the low foot-frames' velocities ``v (K, 3)`` and the
+    share of them within ``tol`` of it, or ``(None, 0)``.
+
+    The mode: the candidate velocity with the most others within ``tol`` (stance feet all
+    share the belt's velocity; swinging ones are spread out), ``BELT_CANDIDATES`` candidates
+    counted in a pool of ``BELT_POOL`` (seeded); with ``forward``, only candidates moving
+    backwards (on a belt the stance feet move backwards; in place, swinging feet move
+    forwards).  Refined by three means of those within ``tol``.
+    """
+    rng = np.random.default_rng(0)
+    pool = v if v.shape[0] <= BELT_POOL else v[rng.choice(v.shape[0], BELT_POOL, replace=False)]
+    cand = pool[:: max(1, pool.shape[0] // BELT_CANDIDATES)]
+    if forward is not None:
+        cand = cand[cand @ np.asarray(forward, dtype=np.float64) < 0.0]
+        if not cand.shape[0]:
+            return None, 0.0
+    d2 = ((cand[:, None, :] - pool[None, :, :]) ** 2).sum(axis=-1)
+    est = cand[int(np.argmax((d2 <= tol * tol).sum(axis=1)))]
+    share = 0.0
+    for _ in range(3):
+        near = np.linalg.norm(v - est, axis=1) <= tol
+        if not near.any():
+            return None, 0.0
+        est = v[near].mean(axis=0)
+        share = float(near.mean())
+    return est, share
 
 
 def _level(y, bandwidth, window=None) -> float:
@@ -605,11 +632,12 @@ def _decide(cfg, kin, sigma, levels) -> dict:
     a, b = fm["slope"]
     hj = p[..., 1] - (a * p[..., 0] + b * p[..., 2]) - fm["levels"][None, :, None]   # (F, 4, 3)
     contact = _support_mask(cfg, kin, hj, h, v)
-    planted, n_dev = noise_planted(p, hj, contact)
-    lag1 = noise_planted.lag1 if n_dev >= _sup.NOISE_MIN_SAMPLES else 0.0
+    stats = planted_stats(p, hj, contact)
+    planted, n_dev, lag1 = stats["path"]
+    lag1 = lag1 if n_dev >= _sup.NOISE_MIN_SAMPLES else 0.0
     # about the mean is the more precise estimate where the feet are still (one parameter per
     # phase, not two); about the path where they creep (the creep is no noise): the smaller
-    about_mean, n_mean = noise_planted(p, hj, contact, about_mean=True, min_frames=6)
+    about_mean, n_mean = stats["mean6"]
     if n_mean >= _sup.NOISE_MIN_SAMPLES:
         planted = min(planted, about_mean)
     noise_source = "second differences of the stiller frames"
@@ -622,14 +650,15 @@ def _decide(cfg, kin, sigma, levels) -> dict:
             # the speed threshold only grows (a first pass that kept a foot keeps it)
             h, v = h_new, (max(v, v_new) if cfg["v_user"] is None else v)
             contact = _support_mask(cfg, kin, hj, h, v)
+            stats = planted_stats(p, hj, contact)
     # the boundary check tolerates what planted feet do: their spread about where they stand
     # (noise, soft tissue that wobbles smoothly, a paw that creeps) ...
-    spread, n_sp = noise_planted(p, hj, contact, about_mean=True)
+    spread, n_sp, lag1_m, lag1_w = stats["mean"]
     enough = n_sp >= _sup.NOISE_MIN_SAMPLES
     # ... and needs to know whether it is white: deviations about the phases' means correlated
     # from frame to frame beyond what white noise gives (-1/m per phase of m frames) are a
     # wobble or a roll, even where no phase is long enough for the path estimate
-    lag1_mean = noise_planted.lag1 - noise_planted.lag1_white if enough else 0.0
+    lag1_mean = lag1_m - lag1_w if enough else 0.0
     return {"h": h, "v": v, "sigma": sigma, "noise_source": noise_source, "floor": fm, "hj": hj,
             "contact": contact, "lag1": lag1, "lag1_mean": lag1_mean,
             "smooth": lag1 > SMOOTH_LAG1 or lag1_mean > SMOOTH_LAG1,

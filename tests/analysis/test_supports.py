@@ -95,14 +95,16 @@ def test_ground_estimate_ignores_a_foot_held_in_the_air():
 
 
 def test_noise_estimates_recover_white_noise():
+    from mkmquad.analysis import stance
     motion, rig, _ = FX.make_motion(gait="walk", fps=60, duration=4)
     noisy = BENCH.add_noise(motion, 0.004, seed=3)
     sig = S.foot_signals(noisy, rig)
-    sd = S.estimate_noise(noisy, sig, sig.height < 0.04 * 0.5)
-    assert sd == pytest.approx(0.004, rel=0.25)
+    _, low = stance._lowest(noisy.positions[:, S.distal_joints(noisy, rig)])
+    assert stance.noise_sigma(low, sig.height < 0.04 * 0.5) == pytest.approx(0.004, rel=0.25)
     sp = S.detect(noisy, rig)
     assert sp.thresholds["noise"] == pytest.approx(0.004, rel=0.15)
-    assert S.estimate_noise(motion, S.foot_signals(motion, rig), sig.height < 0.02) < 1e-9
+    _, low0 = stance._lowest(motion.positions[:, S.distal_joints(motion, rig)])
+    assert stance.noise_sigma(low0, sig.height < 0.02) < 1e-9
 
 
 # --- detection ----------------------------------------------------------------------------
@@ -319,19 +321,19 @@ def test_clean_mask_fills_short_gaps_then_drops_short_phases():
 
 
 def test_hinge_locates_a_break_between_frames():
+    # Offsets along the departure of 3 candidates and 3 frames after: planted (0) up to a
+    # break tb in (1, 2), then 20 mm per frame, 1 mm of noise.  Frames 0 and 1 stay, frame
+    # 2 goes, except where it left less than 3 noise sigmas before it was sampled.
+    from mkmquad.analysis import boundary
     rng = np.random.default_rng(0)
-    errs = []
-    for _ in range(200):
-        tb = 5 + rng.uniform()
-        t = np.arange(10.0)
-        q = np.zeros((10, 3))
-        q[:, 1] = 0.02 * np.maximum(t - tb, 0)
-        q += rng.normal(0, 0.001, q.shape)
-        tau, w = S.hinge_break(q, np.zeros(3))
-        errs.append(tau - tb)
-        assert w == pytest.approx(0.02, rel=0.3)
-    assert abs(np.mean(errs)) < 0.1 and np.std(errs) < 0.2
-
+    tb = 1 + rng.uniform(size=400)
+    t = np.arange(6.0)
+    x = 0.02 * np.maximum(t[None, :] - tb[:, None], 0) + rng.normal(0, 0.001, (400, 6))
+    m = np.full(400, 3)
+    trim = boundary._hinge_trim(x, np.ones_like(x, bool), np.full_like(x, 0.003), m, 3, np.full(400, 0.001))
+    assert np.all(np.abs(trim - 1) <= 1)
+    hard = (2 - tb) * 0.02 < 0.003                  # the foot left less than 3 sigma from frame 2
+    assert np.mean(trim[~hard] == 1) >= 0.95, np.mean(trim[~hard] == 1)
 
 def test_thresholds_parse():
     assert S.parse_threshold("0.05L", "height", 2.0) == pytest.approx(0.1)
