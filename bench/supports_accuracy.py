@@ -262,11 +262,13 @@ def sample_paths(folder):
 
 
 def score_case(motion, rig, truth) -> dict:
+    import legacy_supports
     from mkmquad.analysis.supports import detect
     from speed_only import speed_only_baseline
     ours = detect(motion, rig)
     base = speed_only_baseline(motion, rig)
     return {"ours": summarize(truth, ours.contact), "base": summarize(truth, base.contact),
+            "before": summarize(truth, legacy_supports.detect(motion, rig).contact),
             "thresholds": ours.thresholds}
 
 
@@ -278,11 +280,13 @@ def leg_length(motion, rig) -> float:
 def score_noise(motion, rig, truth, sigma, seeds) -> dict:
     from mkmquad.analysis.supports import detect
     from speed_only import speed_only_baseline
+    import legacy_supports
     noisy = [add_noise(motion, sigma, seed) for seed in seeds]
     ours = [detect(m, rig) for m in noisy]
     hidden = hidden_frames(motion, rig, truth, sigma)
     return {"ours": summarize_draws(truth, [o.contact for o in ours], hidden),
             "base": summarize_draws(truth, [speed_only_baseline(m, rig).contact for m in noisy], hidden),
+            "before": summarize_draws(truth, [legacy_supports.detect(m, rig).contact for m in noisy], hidden),
             "thresholds": ours[0].thresholds, "seeds": list(seeds)}
 
 
@@ -413,7 +417,8 @@ def overall(results: dict) -> str:
              "worst F1 / worst median timing | of which 1-frame supports: worst F1 | "
              f"synth {SYNTH_FPS} fps (samples without their own noise): worst F1 / worst median timing |",
              "| --- | --- | --- | --- | --- | --- |"]
-    for who, label in (("ours", "ours (`detect`)"), ("base", "speed-only (HumanML3D-style)")):
+    for who, label in (("ours", "ours (`detect`)"), ("before", "before issue 11 (`bench/legacy_supports.py`)"),
+                       ("base", "speed-only (HumanML3D-style)")):
         a = sel(who, lambda c: c == "as written")
         n = sel(who, lambda c: c == NOISE)
         r_all = sel(who, lambda c: c.endswith(" fps") and not c.startswith("synth"))

@@ -19,11 +19,9 @@ from tests.conftest import ROOT
 PACKAGE = ROOT / "mkmquad"
 MAX_LINES = 80
 
-#: module path -> functions allowed over MAX_LINES for now (analysis/, still to split).
-#: Remove an entry when it is split.
-LONG_ALLOWED = {
-    "mkmquad/analysis/anatomy.py": {"classify_anatomy"},
-    "mkmquad/analysis/pattern.py": {"classify_pattern"},
+#: module path -> functions allowed over MAX_LINES: none left (an entry may only be removed;
+#: a new long function fails).
+LONG_ALLOWED: dict[str, set[str]] = {
 }
 
 

@@ -59,6 +59,17 @@ def _elevation(upper, lower):
     return np.degrees(np.arctan2(d[:, 1], np.linalg.norm(d[:, [0, 2]], axis=1)))
 
 
+#: the rule, as the evidence states it
+RULE = (f"over the locomotion support frames (root faster than {MOVING_REL:g} L/s; all "
+        f"support frames below {MIN_FRAMES}), each foot votes: wrist down (under h above its "
+        f"floor in >= {ON_GROUND_FRACTION:g}) with a flat metapodial (< {FLAT_DEG:g} deg) -> "
+        f"plantigrade; phalanges flat (< {FLAT_DEG:g} deg) -> digitigrade, steep (>= "
+        f"{TIP_DEG:g} deg) -> unguligrade; phalanx joint under h -> digitigrade, else "
+        f"unguligrade; without a phalanx joint wrist->tip >= {UNGULATE_DISTAL_REL:g} L -> "
+        f"unguligrade and its elevation >= {CHORD_UNGULATE_DEG:g} deg -> unguligrade, else "
+        f"digitigrade. Majority; confidence = share of agreeing votes")
+
+
 def classify_anatomy(motion, rig, supports, *, override=None):
     """Locomotion pattern from how the distal segments lie during locomotion supports.
 
@@ -86,79 +97,16 @@ def classify_anatomy(motion, rig, supports, *, override=None):
     h = float(th.get("height") or 0.0)
     if not h > 0:
         raise ValidationError("supports: expected a positive height threshold", found=repr(th.get("height")))
-    contact = np.asarray(supports.contact, dtype=bool)
-    n = motion.n_frames
-    pos = motion.positions
-    levels = th.get("contact_levels") or {f: float(supports.ground_height) for f in FEET}
-    a, b = (th.get("floor_slope") or (0.0, 0.0))
     legs = th.get("leg_lengths") or {}
-    fps = float(motion.fps)
-    root = pos[:, motion.skeleton.index(rig.spine["pelvis"])].copy()
-    belt = th.get("belt_velocity")
-    if th.get("in_place") and belt is not None:
-        root = root - (np.arange(n) / fps)[:, None] * np.asarray(belt)[None, :]
     L = float(np.mean(list(legs.values()))) if legs else 1.0
-    half = max(1, int(round(0.25 * fps)))
-    i0, i1 = np.clip(np.arange(n) - half, 0, n - 1), np.clip(np.arange(n) + half, 0, n - 1)
-    d = root[i1] - root[i0]
-    moving = np.hypot(d[:, 0], d[:, 2]) * fps / np.maximum(i1 - i0, 1) > MOVING_REL * L
-    loco = contact & moving[:, None]
-    use_loco = int(loco.sum()) >= MIN_FRAMES
-    sel_all = loco if use_loco else contact
-
-    def height(j, sel, foot):
-        p = pos[sel, j]
-        return p[:, 1] - (a * p[:, 0] + b * p[:, 2]) - float(levels[foot])
-
+    sel_all, use_loco = _locomotion_supports(motion, rig, supports, th, L)
+    floor = {"levels": th.get("contact_levels") or {f: float(supports.ground_height) for f in FEET},
+             "slope": th.get("floor_slope") or (0.0, 0.0), "h": h}
     votes_total = {p: 0 for p in PATTERNS}
     per_foot = {}
     for k, foot in enumerate(FEET):
-        leg = rig.legs[foot]
-        sel = sel_all[:, k]
-        ns = int(sel.sum())
-        wj = motion.skeleton.index(leg["distal"])
-        ej = motion.skeleton.index(leg["extremity"])
-        pj = motion.skeleton.index(leg["phalanx"]) if "phalanx" in leg else None
-        ev = {"support_frames": ns, "wrist_under_h": None, "phalanx_under_h": None,
-              "metapodial_deg": None, "phalanges_deg": None, "chord_deg": None, "distal_rel": None,
-              "votes": []}
-        per_foot[foot] = ev
-        if ns == 0:
-            continue
-        w, e = pos[sel, wj], pos[sel, ej]
-        wrist_down = float(np.mean(height(wj, sel, foot) < h))
-        ev["wrist_under_h"] = wrist_down
-        leg_len = float(legs.get(foot, L))
-        ev["distal_rel"] = float(np.median(np.linalg.norm(w - e, axis=1)) / leg_len) if leg_len > 0 else None
-        ev["chord_deg"] = float(np.median(_elevation(w, e)))
-        if pj is not None:
-            pp = pos[sel, pj]
-            ev["phalanx_under_h"] = float(np.mean(height(pj, sel, foot) < h))
-            ev["metapodial_deg"] = float(np.median(_elevation(w, pp)))
-            ev["phalanges_deg"] = float(np.median(_elevation(pp, e)))
-            if wrist_down >= ON_GROUND_FRACTION and ev["metapodial_deg"] < FLAT_DEG:
-                ev["votes"].append("plantigrade")
-            elif ev["phalanges_deg"] < FLAT_DEG:
-                ev["votes"].append("digitigrade")
-            elif ev["phalanges_deg"] >= TIP_DEG:
-                ev["votes"].append("unguligrade")
-            # heights as a second vote: the phalanx joint down with the wrist up is a digit
-            # stance, the phalanx joint up a hoof
-            if wrist_down < ON_GROUND_FRACTION:
-                ev["votes"].append("digitigrade" if ev["phalanx_under_h"] >= ON_GROUND_FRACTION
-                                   else "unguligrade")
-                # and the proportions: an ungulate's distal segments are long
-                if ev["distal_rel"] is not None:
-                    ev["votes"].append("unguligrade" if ev["distal_rel"] >= UNGULATE_DISTAL_REL
-                                       else "digitigrade")
-        else:
-            if wrist_down >= ON_GROUND_FRACTION and ev["chord_deg"] < FLAT_DEG:
-                ev["votes"].append("plantigrade")
-            else:
-                rel = ev["distal_rel"]
-                if rel is not None:
-                    ev["votes"].append("unguligrade" if rel >= UNGULATE_DISTAL_REL else "digitigrade")
-                ev["votes"].append("unguligrade" if ev["chord_deg"] >= CHORD_UNGULATE_DEG else "digitigrade")
+        per_foot[foot] = ev = _foot_evidence(motion, rig.legs[foot], foot, sel_all[:, k], floor,
+                                             float(legs.get(foot, L)))
         for v in ev["votes"]:
             votes_total[v] += 1
     n_votes = sum(votes_total.values())
@@ -172,13 +120,76 @@ def classify_anatomy(motion, rig, supports, *, override=None):
     if override is not None:
         value = override
     evidence = {"feet": per_foot, "votes": votes_total, "locomotion_only": use_loco,
-                "support_frames": {f: per_foot[f]["support_frames"] for f in FEET},
-                "rule": (f"over the locomotion support frames (root faster than {MOVING_REL:g} L/s; all "
-                         f"support frames below {MIN_FRAMES}), each foot votes: wrist down (under h above its "
-                         f"floor in >= {ON_GROUND_FRACTION:g}) with a flat metapodial (< {FLAT_DEG:g} deg) -> "
-                         f"plantigrade; phalanges flat (< {FLAT_DEG:g} deg) -> digitigrade, steep (>= "
-                         f"{TIP_DEG:g} deg) -> unguligrade; phalanx joint under h -> digitigrade, else "
-                         f"unguligrade; without a phalanx joint wrist->tip >= {UNGULATE_DISTAL_REL:g} L -> "
-                         f"unguligrade and its elevation >= {CHORD_UNGULATE_DEG:g} deg -> unguligrade, else "
-                         f"digitigrade. Majority; confidence = share of agreeing votes")}
+                "support_frames": {f: per_foot[f]["support_frames"] for f in FEET}, "rule": RULE}
     return value, float(conf), evidence
+
+
+def _locomotion_supports(motion, rig, supports, th, L):
+    """Support frames ``(F, 4)`` while the root travels faster than ``MOVING_REL L/s`` (over
+    half a second, in the belt's frame for an in-place cycle), and whether they were enough
+    (``MIN_FRAMES``); otherwise every support frame."""
+    contact = np.asarray(supports.contact, dtype=bool)
+    n, fps = motion.n_frames, float(motion.fps)
+    root = motion.positions[:, motion.skeleton.index(rig.spine["pelvis"])].copy()
+    belt = th.get("belt_velocity")
+    if th.get("in_place") and belt is not None:
+        root = root - (np.arange(n) / fps)[:, None] * np.asarray(belt)[None, :]
+    half = max(1, int(round(0.25 * fps)))
+    i0, i1 = np.clip(np.arange(n) - half, 0, n - 1), np.clip(np.arange(n) + half, 0, n - 1)
+    d = root[i1] - root[i0]
+    moving = np.hypot(d[:, 0], d[:, 2]) * fps / np.maximum(i1 - i0, 1) > MOVING_REL * L
+    loco = contact & moving[:, None]
+    use_loco = int(loco.sum()) >= MIN_FRAMES
+    return (loco if use_loco else contact), use_loco
+
+
+def _foot_evidence(motion, leg, foot, sel, floor, leg_len) -> dict:
+    """One foot's segment angles, proportions and votes over its frames ``sel (F,)``."""
+    pos = motion.positions
+    a, b = floor["slope"]
+    h = floor["h"]
+
+    def height(j):
+        p = pos[sel, j]
+        return p[:, 1] - (a * p[:, 0] + b * p[:, 2]) - float(floor["levels"][foot])
+
+    ns = int(sel.sum())
+    wj = motion.skeleton.index(leg["distal"])
+    ej = motion.skeleton.index(leg["extremity"])
+    pj = motion.skeleton.index(leg["phalanx"]) if "phalanx" in leg else None
+    ev = {"support_frames": ns, "wrist_under_h": None, "phalanx_under_h": None,
+          "metapodial_deg": None, "phalanges_deg": None, "chord_deg": None, "distal_rel": None,
+          "votes": []}
+    if ns == 0:
+        return ev
+    w, e = pos[sel, wj], pos[sel, ej]
+    wrist_down = float(np.mean(height(wj) < h))
+    ev["wrist_under_h"] = wrist_down
+    ev["distal_rel"] = float(np.median(np.linalg.norm(w - e, axis=1)) / leg_len) if leg_len > 0 else None
+    ev["chord_deg"] = float(np.median(_elevation(w, e)))
+    if pj is None:
+        if wrist_down >= ON_GROUND_FRACTION and ev["chord_deg"] < FLAT_DEG:
+            ev["votes"].append("plantigrade")
+        else:
+            rel = ev["distal_rel"]
+            if rel is not None:
+                ev["votes"].append("unguligrade" if rel >= UNGULATE_DISTAL_REL else "digitigrade")
+            ev["votes"].append("unguligrade" if ev["chord_deg"] >= CHORD_UNGULATE_DEG else "digitigrade")
+        return ev
+    pp = pos[sel, pj]
+    ev["phalanx_under_h"] = float(np.mean(height(pj) < h))
+    ev["metapodial_deg"] = float(np.median(_elevation(w, pp)))
+    ev["phalanges_deg"] = float(np.median(_elevation(pp, e)))
+    if wrist_down >= ON_GROUND_FRACTION and ev["metapodial_deg"] < FLAT_DEG:
+        ev["votes"].append("plantigrade")
+    elif ev["phalanges_deg"] < FLAT_DEG:
+        ev["votes"].append("digitigrade")
+    elif ev["phalanges_deg"] >= TIP_DEG:
+        ev["votes"].append("unguligrade")
+    # heights as a second vote: the phalanx joint down with the wrist up is a digit stance,
+    # the phalanx joint up a hoof; and the proportions: an ungulate's distal segments are long
+    if wrist_down < ON_GROUND_FRACTION:
+        ev["votes"].append("digitigrade" if ev["phalanx_under_h"] >= ON_GROUND_FRACTION else "unguligrade")
+        if ev["distal_rel"] is not None:
+            ev["votes"].append("unguligrade" if ev["distal_rel"] >= UNGULATE_DISTAL_REL else "digitigrade")
+    return ev

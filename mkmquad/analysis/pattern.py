@@ -124,35 +124,12 @@ def _decide(n_support, has, wrist_down, phal_pooled, elev_pooled):
     return "unguligrade", basis
 
 
-def classify_pattern(motion, rig: QuadrupedRig, supports: SupportPhases, *, override=None) -> LocomotionPattern:
-    """Locomotion pattern from the joints on the ground during support.
-
-    Parameters
-    ----------
-    motion : Motion
-        ``positions (F, J, 3)``, metres, Y up.
-    rig : QuadrupedRig
-    supports : SupportPhases
-        From :func:`mkmquad.analysis.supports.detect`: its ``contact (F, 4)``,
-        ``ground_height`` and ``thresholds["height"]`` (h) are used.
-    override : str, optional
-        Impose the pattern (``auto`` False); the evidence is still computed.
-
-    Returns
-    -------
-    LocomotionPattern
-    """
-    check_rig(rig)
-    if override is not None:
-        check_pattern(override)
-    contact = np.asarray(supports.contact, dtype=bool)
-    if contact.shape != (motion.n_frames, 4):
-        raise ValidationError(f"supports: expected contact of shape ({motion.n_frames}, 4), "
-                              f"got {contact.shape}")
-    h = supports.thresholds.get("height")
-    if h is None or not np.isfinite(h) or h <= 0:
-        raise ValidationError(f"supports: expected a positive height threshold, got {h!r}")
-    h, g, pos = float(h), float(supports.ground_height), motion.positions
+def _height_evidence(motion, rig, contact, h, g):
+    """Per foot, over its support frames: the share with the wrist/ankle and the phalanx joint
+    under ``h`` above ``g``, the median elevation of wrist -> extremity, whether the foot
+    has a phalanx joint, its support frames; the pooled counts; the pooled median elevation
+    of the feet without a phalanx joint (None without any)."""
+    pos = motion.positions
     wrist_under, phal_under, elev, has, n_sup = {}, {}, {}, {}, {}
     tot = {"support": 0, "distal": 0, "phal_support": 0, "phal": 0}
     angles_nophal = []
@@ -181,10 +158,43 @@ def classify_pattern(motion, rig: QuadrupedRig, supports: SupportPhases, *, over
         elev[foot] = float(np.median(ang)) if n else None
         if not has[foot]:
             angles_nophal.append(ang)
-    wrist_pooled = _fraction(tot["distal"], tot["support"])
-    phal_pooled = _fraction(tot["phal"], tot["phal_support"])
     elev_pooled = float(np.median(np.concatenate(angles_nophal))) if angles_nophal and \
         sum(a.size for a in angles_nophal) else None
+    return wrist_under, phal_under, elev, has, n_sup, tot, elev_pooled
+
+
+def classify_pattern(motion, rig: QuadrupedRig, supports: SupportPhases, *, override=None) -> LocomotionPattern:
+    """Locomotion pattern from the joints on the ground during support.
+
+    Parameters
+    ----------
+    motion : Motion
+        ``positions (F, J, 3)``, metres, Y up.
+    rig : QuadrupedRig
+    supports : SupportPhases
+        From :func:`mkmquad.analysis.supports.detect`: its ``contact (F, 4)``,
+        ``ground_height`` and ``thresholds["height"]`` (h) are used.
+    override : str, optional
+        Impose the pattern (``auto`` False); the evidence is still computed.
+
+    Returns
+    -------
+    LocomotionPattern
+    """
+    check_rig(rig)
+    if override is not None:
+        check_pattern(override)
+    contact = np.asarray(supports.contact, dtype=bool)
+    if contact.shape != (motion.n_frames, 4):
+        raise ValidationError(f"supports: expected contact of shape ({motion.n_frames}, 4), "
+                              f"got {contact.shape}")
+    h = supports.thresholds.get("height")
+    if h is None or not np.isfinite(h) or h <= 0:
+        raise ValidationError(f"supports: expected a positive height threshold, got {h!r}")
+    wrist_under, phal_under, elev, has, n_sup, tot, elev_pooled = _height_evidence(
+        motion, rig, contact, float(h), float(supports.ground_height))
+    wrist_pooled = _fraction(tot["distal"], tot["support"])
+    phal_pooled = _fraction(tot["phal"], tot["phal_support"])
     wrist_down = wrist_pooled is not None and wrist_pooled >= ON_GROUND_FRACTION
     value, basis = _decide(tot["support"], has, wrist_down, phal_pooled, elev_pooled)
     evidence = {
@@ -195,7 +205,7 @@ def classify_pattern(motion, rig: QuadrupedRig, supports: SupportPhases, *, over
         "support_frames": n_sup,
         "pooled": {"wrist_under_h": wrist_pooled, "phalanx_under_h": phal_pooled,
                    "distal_elevation_deg": elev_pooled},
-        "height": h,
+        "height": float(h),
         "on_ground_fraction": ON_GROUND_FRACTION,
         "detected": value,
         "basis": basis,
