@@ -248,7 +248,8 @@ def _pick(a, arg):
     return np.where(arg == 0, a[..., 0], np.where(arg == 1, a[..., 1], a[..., 2]))
 
 
-def belt_velocity(low, root, fps: float, leg_length: float, noise: float = 0.0, forward=None) -> dict:
+def belt_velocity(low, root, fps: float, leg_length: float, noise: float = 0.0, forward=None,
+                  joints=None) -> dict:
     """Is the clip an in-place cycle, and at what belt velocity?
 
     In place: the root's net horizontal travel speed is below ``IN_PLACE_ROOT_FRACTION`` of
@@ -265,6 +266,9 @@ def belt_velocity(low, root, fps: float, leg_length: float, noise: float = 0.0, 
         Lowest distal joint of each foot.
     root : ndarray, shape (F, 3)
         Pelvis.
+    joints : (ndarray (F, 4, 3, 3), ndarray (F, 4)), optional
+        The distal joints and the column of the lowest one: velocities are then those of the
+        joint lowest at each frame (see the code).
 
     Returns
     -------
@@ -282,7 +286,15 @@ def belt_velocity(low, root, fps: float, leg_length: float, noise: float = 0.0, 
     out["root_speed"] = root_speed
     # a clip-level statistic: at most BELT_MAX_FRAMES frames (with their neighbours) decide
     t = np.arange(1, n - 1, max(1, n // BELT_MAX_FRAMES))
-    vel = (low[t + 1] - low[t - 1]) * (fps / 2.0)            # 3-D: a belt may be inclined
+    if joints is None:
+        vel = (low[t + 1] - low[t - 1]) * (fps / 2.0)        # 3-D: a belt may be inclined
+    else:
+        # the velocity of the joint that is lowest at t, not of "the lowest point": where two
+        # joints stand on the ground together (digits flat) the lowest flips between them, and
+        # its difference would be the digit's length per frame
+        p, arg = joints
+        flat = ((p[t + 1] - p[t - 1]) * (fps / 2.0)).reshape(-1, p.shape[2], 3)
+        vel = flat[np.arange(flat.shape[0]), arg[t].ravel()].reshape(t.size, p.shape[1], 3)
     # a root that travels at least IN_PLACE_ROOT_FRACTION of what the feet ever reach is no
     # in-place cycle (the belt is never faster than the feet): skip the mode search
     if root_speed >= IN_PLACE_ROOT_FRACTION * float(np.quantile(np.hypot(vel[..., 0], vel[..., 2]), 0.95)):
@@ -521,7 +533,7 @@ def detect(motion, rig, *, height=None, speed=None, ground=None, levels=None, mi
     rest_low = _pick(kin["rest"], kin["arg"])
     sigma = noise_sigma(kin["low"], rest_low <= np.quantile(rest_low, 1.0 / 3.0, axis=0))
     # 2. belt: an in-place cycle is seen in the belt's frame
-    bt = _belt(motion, rig, belt, kin["low"], cfg, sigma)
+    bt = _belt(motion, rig, belt, kin["low"], kin["arg"], cfg, sigma)
     if bt["in_place"]:
         shift = -(np.arange(n) / fps)[:, None] * bt["velocity"][None, :]      # (F, 3)
         cfg["p"] = cfg["p"] + shift[:, None, None, :]
@@ -585,7 +597,7 @@ def _kinematics(p, fps) -> dict:
     return {"step": step, "rest": _rest(step, fps), "arg": arg, "low": low}
 
 
-def _belt(motion, rig, belt, low, cfg, sigma) -> dict:
+def _belt(motion, rig, belt, low, arg, cfg, sigma) -> dict:
     """The belt of :func:`detect`: detected (``belt=None``), refused (``False``) or imposed."""
     root, fps, n = cfg["root"], cfg["fps"], cfg["n"]
     if belt is None:
@@ -593,7 +605,7 @@ def _belt(motion, rig, belt, low, cfg, sigma) -> dict:
         fwd = (bust - root).mean(axis=0)
         fwd[1] = 0.0
         fwd = fwd / max(float(np.linalg.norm(fwd)), 1e-12)
-        return belt_velocity(low, root, fps, cfg["L"], sigma, forward=fwd)
+        return belt_velocity(low, root, fps, cfg["L"], sigma, forward=fwd, joints=(cfg["p"], arg))
     if belt is False:
         return {"in_place": False, "velocity": np.zeros(3), "speed": 0.0,
                 "root_speed": float(np.hypot(*(root[-1] - root[0])[[0, 2]]) / max((n - 1) / fps, 1e-12)),

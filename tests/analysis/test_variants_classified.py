@@ -62,12 +62,10 @@ def test_variant_is_classified_as_its_source(tmp_path, name, kind):
     from mkmquad.commands import gait
     from mkmquad.formats import save_motion
     exp = json.loads((SAMPLES / f"{name}.expected.json").read_text())
-    if name == "fox_bound" and "in place" in kind:
-        pytest.xfail("known miss (reported): in place, the bound's belt is taken at the speed of feet "
-                     "slowing after lift-off (1.88 instead of 2.78 m/s), and no stance is found")
     if name == "horse_amble_nophalanx" and "in place" in kind:
-        pytest.xfail("known miss (reported): since main's rig-mapping changes the in-place horse amble "
-                     "without phalanx joints is analysed 'unknown' (passed before the merge; not diagnosed)")
+        pytest.xfail("known miss (reported, rigging): the automatic mapping of the in-place BVH takes the "
+                     "fore legs as clavicle -> upperarm -> lowerarm -> hand (the End Site hand_*_end left "
+                     "out), so the fore feet never support; with the generator's rig the supports are exact")
     if float(exp.get("turn") or 0.0) and kind != "along x" and kind != "mm":
         pytest.skip("a turning path is no loop (its heading changes) and has no single belt velocity")
     out = BENCH.synth_at({**exp, "noise": 0.0}, 60.0)
