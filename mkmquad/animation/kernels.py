@@ -26,6 +26,10 @@ import numpy as np
 from numba import njit
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
+#: helpers are inlined into the two entry points (numba IR inlining): a call per helper per
+#: animal otherwise costs argument passing and reference counting of every array it takes
+#: (a third of a step at 10,000 animals), and inlined, the compiler optimizes across them
+_INL = dict(_JIT, inline="always")
 
 #: ground kinds of :func:`ground_params`
 FLAT, SLOPE, STEPS, HEIGHTMAP = 0, 1, 2, 3
@@ -56,7 +60,7 @@ def ground_params(ground):
     raise TypeError(f"ground: expected a ground of mkmquad.animation.ground, got {type(ground).__name__}")
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def ground_height(kind, par, grid, x, z):
     """The height of :mod:`mkmquad.animation.ground`'s grounds at ``(x, z)`` (same formulas)."""
     if kind == SLOPE:
@@ -79,7 +83,7 @@ def ground_height(kind, par, grid, x, z):
 
 # --------------------------------------------------------------------------- leg solver
 
-@njit(**_JIT)
+@njit(**_INL)
 def fit_triangle1(a, b, limb, amin, amax, bmin, bmax):
     """:func:`mkmquad.normalized.decode.fit_triangle` for one leg: ``(a, b, reached)``."""
     a = min(max(a, amin), amax)
@@ -100,7 +104,7 @@ def fit_triangle1(a, b, limb, amin, amax, bmin, bmax):
     return a, b, limb <= a + b + 1e-12 * max(limb, 1.0)
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def place1(out, o0, o1, o2, t0, t1, t2, n0, n1, n2, a, b):
     """:func:`mkmquad.core.geometry.place` for one apex, written into ``out (3,)``: the
     intersection of spheres ``(o, a)``, ``(o + t, b)`` and the half-plane of normal ``n``."""
@@ -134,7 +138,7 @@ def place1(out, o0, o1, o2, t0, t1, t2, n0, n1, n2, a, b):
 
 # --------------------------------------------------------------------------- sampling
 
-@njit(**_JIT)
+@njit(**_INL)
 def _row(count, base, clip, frame):
     """Table row of ``frame`` of ``clip`` and the weight of the next row (clamped)."""
     n = count[clip]
@@ -143,7 +147,7 @@ def _row(count, base, clip, frame):
     return base[clip] + i0, f - i0
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def _sample_body(X, pos, row, w, J):
     for j in range(J):
         for d in range(3):
@@ -151,7 +155,7 @@ def _sample_body(X, pos, row, w, J):
             X[j, d] = p0 + (np.float64(pos[row + 1, j, d]) - p0) * w
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def _blend_transition(X, XB, B, pos, bl, parents, joints, row_a, w_a, row_b, w_b, wt):
     """The body blended A -> B in bone space (bone lengths blended too: never stretched)."""
     J = joints.size
@@ -179,7 +183,7 @@ def _blend_transition(X, XB, B, pos, bl, parents, joints, row_a, w_a, row_b, w_b
             X[j, d] = B[j, d] + (X[p, d] if p >= 0 else 0.0)
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def _blend_layers(X, B, pos, bl, legtab, legq, parents, joints, part, closure, wts, rows, ws, nl):
     """Φ-weighted layers: body bones of the parts a layer touches (and the joints below them)
     rebuilt from the weighted bones and lengths; the legs' quantities weighted alike.
@@ -248,7 +252,7 @@ def _blend_layers(X, B, pos, bl, legtab, legq, parents, joints, part, closure, w
             legq[i, k] = v
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def _sample_legs(legq, legtab, count, base, clip, frames, ph):
     """Reach, sub-chain lengths and plane normals ``(4, 14)`` of each leg at its own phase."""
     for i in range(4):
@@ -260,7 +264,7 @@ def _sample_legs(legq, legtab, count, base, clip, frames, ph):
 
 # --------------------------------------------------------------------------- terrain
 
-@njit(**_JIT)
+@njit(**_INL)
 def _feet(tgt, E, stance, u, started, contact, fp, clear, lxz, ly, gkind, gpar, grid):
     """Extremity targets: footprints dropped on the ground at touchdown and held; in swing
     the clip's path with the lift-off offset faded out, never below the ground."""
@@ -289,7 +293,7 @@ def _feet(tgt, E, stance, u, started, contact, fp, clear, lxz, ly, gkind, gpar, 
             tgt[i, 0], tgt[i, 1], tgt[i, 2] = x, max(E[i, 1] + (1.0 - s) * ly[i] + s * g, g), z
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def _front_turn(c5, s5, q, v1, fl, ax0, ax2, hu0, hu2, S, F, reach, down):
     """Turn angle of the front about the pelvis: ``hBust = min(h1, h2, h5)`` in closed form.
 
@@ -334,7 +338,7 @@ def _front_turn(c5, s5, q, v1, fl, ax0, ax2, hu0, hu2, S, F, reach, down):
     return (best if more else math.nan), more
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def _girdles(W, J, nrm, tgt, E, stance, k, legs, totals, i_pelvis, i_bust, front, low, S, F, reach):
     """``hRoot = min(h3, h4, h6)`` lowers the whole body; ``hBust = min(h1, h2, h5)`` turns the
     front about the pelvis (:mod:`mkmquad.normalized.reach`'s rule, per animal).  In place on
@@ -401,7 +405,7 @@ def _girdles(W, J, nrm, tgt, E, stance, k, legs, totals, i_pelvis, i_bust, front
     low[1] = drop_p
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def _legs(W, nrm, tgt, sub, stance, k, legs, seg, bounds, has_ph, unreach, tmp):
     """Legs rebuilt analytically: decode's reach rule and sphere/sphere/plane solver."""
     for i in range(4):
@@ -439,7 +443,7 @@ def _legs(W, nrm, tgt, sub, stance, k, legs, seg, bounds, has_ph, unreach, tmp):
 
 # --------------------------------------------------------------------------- clocks
 
-@njit(**_JIT)
+@njit(**_INL)
 def eval_keys1(times, vals, t):
     """Piecewise-linear keys at ``t`` (constant outside): ``herd._eval_keys`` for one row."""
     K = times.size
@@ -453,7 +457,7 @@ def eval_keys1(times, vals, t):
     return vals[i] + (vals[i + 1] - vals[i]) * u
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def _smoothstep(u):
     u = min(max(u, 0.0), 1.0)
     return u * u * (3.0 - 2.0 * u)
@@ -526,14 +530,14 @@ def advance(dt, t, cmd_times, cmd_vals, natural, period, leg_length, rate_lo, ra
         position[a, 1] += speed[a] * dt * math.cos(heading[a])
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def _ramp(r0, r1, tau):
     """The plan's C1 speed ramp (``timewarp.smooth_ramp(u, 0, 1, 0, 1)`` written out)."""
     u = min(max((tau - r0) / (r1 - r0 if r1 > r0 else 1.0), 0.0), 1.0)
     return u * u * (3.0 - 2.0 * u)
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def _reach(mk, mf, tau):
     """The plan's distance factor ``m(tau)`` (piecewise constant)."""
     c = 0
@@ -543,7 +547,7 @@ def _reach(mk, mf, tau):
     return mf[min(max(c - 1, 0), mf.size - 1)]
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def _bump_integral(u, w):
     """:func:`mkmquad.animation.timewarp.bump_integral` at one ``u``."""
     x = min(max(u / w, 0.0), 1.0)
@@ -556,7 +560,7 @@ def _bump_integral(u, w):
     return lo + mid + hi
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def warped_phase1(tau, knots, phases, w, rho, n, rate):
     """:func:`mkmquad.animation.timewarp.warped_phase` at one plan time (``n`` knots)."""
     if tau < knots[0] or n < 2:
@@ -573,7 +577,7 @@ def warped_phase1(tau, knots, phases, w, rho, n, rate):
     return phases[s] + (phases[s + 1] - phases[s]) * u
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def _leg_state(a, c, phase, in_tr, target_clip, pair, tau, on, duty, period, p_bounds, p_stance, p_t0, p_t1,
                sync_k, sync_p, sync_w, sync_r, sync_n, pha, phb, st, u):
     """Each leg's phase in the current (and target) clip, stance, stance/swing progress; in a
@@ -618,7 +622,7 @@ def _leg_state(a, c, phase, in_tr, target_clip, pair, tau, on, duty, period, p_b
     return w, body_a % 1.0, body_b % 1.0
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def _phi(p1, p2, delta_p, log_eps):
     if p1 >= p2:
         return 1.0
@@ -628,7 +632,7 @@ def _phi(p1, p2, delta_p, log_eps):
     return math.exp(log_eps * x * x)
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def _weights(a, t, wts, prio, valid, order, col, loco_priority, l_parts, l_action, l_start, l_end, l_valid,
              l_ptimes, l_pvals, delta_p, log_eps):
     """Φ weights ``wts (1 + L, P)`` of one animal (:func:`mkmquad.animation.blend.blend_weights`
@@ -672,14 +676,14 @@ def _weights(a, t, wts, prio, valid, order, col, loco_priority, l_parts, l_actio
             wts[m, pt] = col[m] / total if total > 0 else 0.0
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def _key(prio, valid, m):
     return prio[m] if valid[m] else -math.inf
 
 
 # --------------------------------------------------------------------------- one group
 
-@njit(**_JIT)
+@njit(**_INL)
 def _place_world(Wa, X, E, nrm, legq, legs, k, heading, px, pz, J):
     """World placement: yaw by the heading, uniform scale ``k``, on the root's path; the
     extremities' clip positions ``E (4, 3)`` and the legs' plane normals ``nrm (4, 3, 3)``."""
@@ -705,7 +709,7 @@ def _place_world(Wa, X, E, nrm, legq, legs, k, heading, px, pz, J):
             nrm[i, m, 2] = ch * z - sh * x
 
 
-@njit(**_JIT)
+@njit(**_INL)
 def _posture(X, XB, B, legq, qb, rows, ws, tb, clip, cb, body_a, body_b, wtr, pha, phb, wts, lay):
     """Local posture of one animal: the body sampled at its clip phase (A -> B blended in bone
     space in a transition), each leg's table row at its own phase, then the layers."""
