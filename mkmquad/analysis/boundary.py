@@ -113,6 +113,14 @@ def _tables(w, max_lead):
     return _TABLES[key]
 
 
+def _gather(p, t, c, j):
+    """``p[t, c, j]`` ``(..., 3)`` for ``p (F, 4, 3, 3)`` and broadcastable index arrays
+    (``np.take`` on the flat array: several times faster than fancy indexing over 3 axes)."""
+    n, nc, nj = p.shape[:3]
+    flat = (np.asarray(t) * nc + c) * nj + j
+    return np.take(p.reshape(n * nc * nj, 3), flat, axis=0)
+
+
 def _norm(a):
     """Euclidean norm over the last axis (``np.linalg.norm`` without its overhead)."""
     return np.sqrt(np.einsum("...c,...c->...", a, a))
@@ -194,7 +202,7 @@ def _footprint(p, c, j, s, e, wf, tol):
     rows = np.arange(k)
     idx = e[:, None] - wf + np.arange(wf)[None, :]
     val = idx >= s[:, None]
-    q = p[np.maximum(idx, 0), c[:, None], j[:, None]]                   # (K, wf, 3)
+    q = _gather(p, np.maximum(idx, 0), c[:, None], j[:, None])          # (K, wf, 3)
     st = np.where(val[:, 1:] & val[:, :-1], _norm(np.diff(q, axis=1)), np.inf)
     rest = np.minimum(np.concatenate([st[:, :1], st], axis=1), np.concatenate([st, st[:, -1:]], axis=1))
     rest = np.where(val, rest, np.inf)
@@ -248,7 +256,7 @@ def _stance_window(p, hj, c, s, e, shift_max, ts, floor):
     widx = first[:, None] - PRED_WINDOW + np.arange(PRED_WINDOW)[None, :]
     skip = np.minimum(shift_max, np.maximum(first - s - 3, 0))
     valid = widx >= (s + skip)[:, None]
-    y = p[np.maximum(widx, 0), c[:, None], j[:, None]]                  # (K, W, 3)
+    y = _gather(p, np.maximum(widx, 0), c[:, None], j[:, None])         # (K, W, 3)
     wst = _norm(np.diff(y, axis=1))                  # (K, W-1): frame i -> i+1
     pair = valid[:, 1:]
     big = pair & (wst > ARRIVE_STEPS * _masked_median(wst, pair)[:, None] + K_PRED * np.sqrt(2.0) * ts + floor)
@@ -260,7 +268,7 @@ def _stance_window(p, hj, c, s, e, shift_max, ts, floor):
     return j, m, first, y, valid, first - PRED_WINDOW + first_valid
 
 
-def _sequential_trim(p, c, j, m, first, start, direction, sigma, ts, floor, shift_max):
+def _sequential_trim(p, c, j, m, first, start, direction, sigma, ts, floor, shift_max, path0):
     """Frames ``(K,)`` to take out: the earliest candidate that is off the path of the stance
     frames before it (lead 1), and from which every later candidate is off that path too
     (noise pokes out now and then; a leaving foot stays out).
@@ -271,20 +279,28 @@ def _sequential_trim(p, c, j, m, first, start, direction, sigma, ts, floor, shif
     predicted from the frames just before it, so a paw that rolls or a wobble that drifts is
     followed frame by frame rather than extrapolated over several.
     """
-    n, k, w = p.shape[0], c.size, PRED_WINDOW
+    n, k, w, sm = p.shape[0], c.size, PRED_WINDOW, shift_max
     # one window from PRED_WINDOW frames before the first candidate to the last: candidate q
-    # sees its slice [q, q + W) (all candidates at once, as K * shift_max rows)
-    widx = first[:, None] - w + np.arange(w + shift_max)[None, :]
-    big = p[np.clip(widx, 0, n - 1), c[:, None], j[:, None]]           # (K, W + S, 3)
-    qs = np.arange(shift_max)
-    sl = qs[:, None] + np.arange(w)[None, :]                           # (S, W)
-    y = big[:, sl].reshape(k * shift_max, w, 3)
-    valid = (widx[:, sl] >= start[:, None, None]).reshape(k * shift_max, w)
-    pred, gain, allowance, _ = _path(y, valid, sigma, floor, shift_max)
-    lim = (np.maximum(K_PRED * gain * ts, floor) + allowance)[:, 1:].reshape(k, shift_max, shift_max)
+    # sees its slice [q, q + W); candidate 0's is the window of the path already fitted
+    # (``path0``: prediction, gain, allowance), the others are fitted at once (K (S - 1) rows)
+    widx = first[:, None] - w + np.arange(w + sm)[None, :]
+    big = _gather(p, np.clip(widx, 0, n - 1), c[:, None], j[:, None])  # (K, W + S, 3)
+    qs = np.arange(sm)
+    pred = np.empty((k, sm, sm, 3))
+    lim = np.empty((k, sm, sm))
+    p0, g0, a0 = path0
+    pred[:, 0] = p0[:, 1:sm + 1]
+    lim[:, 0] = (np.maximum(K_PRED * g0 * ts, floor) + a0)[:, 1:sm + 1]
+    if sm > 1:
+        sl = qs[1:, None] + np.arange(w)[None, :]                      # (S-1, W)
+        y = big[:, sl].reshape(k * (sm - 1), w, 3)
+        valid = (widx[:, sl] >= start[:, None, None]).reshape(k * (sm - 1), w)
+        pq, gq, aq, _ = _path(y, valid, sigma, floor, sm)
+        pred[:, 1:] = pq[:, 1:].reshape(k, sm - 1, sm, 3)
+        lim[:, 1:] = (np.maximum(K_PRED * gq * ts, floor) + aq)[:, 1:].reshape(k, sm - 1, sm)
     # candidate q + lead - 1 from the path of candidate q's window, lead 1 .. S
-    fr = np.minimum(qs[:, None] + qs[None, :], w + shift_max - 1 - w)              # (S, S)
-    r = big[:, w + fr] - pred[:, 1:].reshape(k, shift_max, shift_max, 3)
+    fr = np.minimum(qs[:, None] + qs[None, :], sm - 1)                 # (S, S)
+    r = big[:, w + fr] - pred
     x = np.einsum("kqlc,kc->kql", r, direction)
     past = (qs[None, :, None] + qs[None, None, :] + 1) > m[:, None, None]         # beyond the candidates
     off = (x > (K_VETO / K_PRED) * lim) | past
@@ -348,15 +364,24 @@ def _liftoff_trim(p, hj, contact, sigma, floor, shift_max, tol_sigma=None, smoot
     j, m, first, y, valid, start = _stance_window(p, hj, c, s, e, shift_max, ts, floor)
     na = shift_max + HINGE_AFTER
     pred, gain, allowance, still = _path(y, valid, sigma, floor, na + 1)
-    anchor, n_fp = _footprint(p, c, j, s, e, PRED_WINDOW + shift_max, max(K_FOOTPRINT * ts, floor))
+    path0 = (pred, gain, allowance)
+    # a still foot's path: its footprint over the whole phase
+    n_fp = valid.sum(axis=1)
+    anchor = np.zeros((c.size, 3))
+    sr = np.flatnonzero(still)
+    if sr.size:
+        anchor[sr], n_fp_s = _footprint(p, c[sr], j[sr], s[sr], e[sr], PRED_WINDOW + shift_max,
+                                        max(K_FOOTPRINT * ts, floor))
+        n_fp = n_fp.copy()
+        n_fp[sr] = n_fp_s
     use = still & (n_fp >= 2)
     pred = np.where(use[:, None, None], anchor[:, None, :], pred)
     gain = np.where(use[:, None], np.sqrt(1.0 + 1.0 / np.maximum(n_fp, 1))[:, None], gain)
     n_fp = np.where(use, n_fp, valid.sum(axis=1))
     rows = np.arange(c.size)
-    r_out = p[e, c, j] - pred[rows, m + 1]
+    r_out = _gather(p, e, c, j) - pred[rows, m + 1]
     direction = r_out / np.maximum(_norm(r_out)[:, None], 1e-300)
-    trim = _sequential_trim(p, c, j, m, first, start, direction, sigma, ts, floor, shift_max)
+    trim = _sequential_trim(p, c, j, m, first, start, direction, sigma, ts, floor, shift_max, path0)
     white = (tol_sigma is None or tol_sigma <= HINGE_WHITE * sigma) and not smooth
     if sigma > 0 and white:
         # offsets along the departure of the candidates (i < M) and of the frames after the
@@ -365,7 +390,7 @@ def _liftoff_trim(p, hj, contact, sigma, floor, shift_max, tol_sigma=None, smoot
         u = first[:, None] + ii
         nxt = _next_start(cols, st, c, e, n)
         ok = (u < np.minimum(nxt, n)[:, None]) & (ii < (m + HINGE_AFTER)[:, None])
-        x = ((p[np.minimum(u, n - 1), c[:, None], j[:, None]] - pred[:, 1:na + 1]) @ direction[:, :, None])[..., 0]
+        x = ((_gather(p, np.minimum(u, n - 1), c[:, None], j[:, None]) - pred[:, 1:na + 1]) @ direction[:, :, None])[..., 0]
         lim = (np.maximum(K_PRED * gain * ts, floor) + allowance)[:, 1:na + 1]
         hinge = _hinge_trim(x, ok, lim, m, shift_max, np.maximum(gain[:, 1] * ts, 1e-300))
         trim = np.where(still & (n_fp >= HINGE_MIN_FRAMES),
@@ -435,7 +460,8 @@ def boundary_check(p, hj, contact, sigma, L, fps=60.0, tol_sigma=None, smooth=Fa
     floor = PRED_FLOOR_REL * L
     for rev in (False, True):
         # a touchdown is a lift-off of the motion played backwards
-        pp, hh, cc = (p[::-1], hj[::-1], out[::-1]) if rev else (p, hj, out)
+        # (contiguous: the gathers index the flat array)
+        pp, hh, cc = (np.ascontiguousarray(p[::-1]), hj[::-1], out[::-1]) if rev else (p, hj, out)
         trim, c, s, e = _liftoff_trim(pp, hh, cc, sigma, floor, shift_max, tol_sigma, smooth)
         new_e = e - trim
         moved += int((new_e != e).sum())

@@ -214,7 +214,9 @@ def planted_stats(p, hj, contact) -> dict:
     rep = np.repeat(np.arange(c.size), m)
     start = np.concatenate([[0], np.cumsum(m)[:-1]])
     t = (np.arange(rep.size) - start[rep]).astype(np.float64)            # 0 .. m-1
-    q = p[s[rep] + t.astype(np.int64), c[rep], j[rep]]                    # (N, 3)
+    nf, nc, nj = p.shape[:3]
+    q = np.take(p.reshape(nf * nc * nj, 3), ((s[rep] + t.astype(np.int64)) * nc + c[rep]) * nj + j[rep],
+                axis=0)                                                  # (N, 3): p[frame, c, j]
     mf = m.astype(np.float64)
     dq = q - (np.add.reduceat(q, start, axis=0) / mf[:, None])[rep]
     dt = t - ((mf - 1) / 2.0)[rep]
@@ -286,19 +288,18 @@ def belt_velocity(low, root, fps: float, leg_length: float, noise: float = 0.0, 
     out["root_speed"] = root_speed
     # a clip-level statistic: at most BELT_MAX_FRAMES frames (with their neighbours) decide
     t = np.arange(1, n - 1, max(1, n // BELT_MAX_FRAMES))
-    if joints is None:
-        vel = (low[t + 1] - low[t - 1]) * (fps / 2.0)        # 3-D: a belt may be inclined
-    else:
+    vel = (low[t + 1] - low[t - 1]) * (fps / 2.0)            # 3-D: a belt may be inclined
+    # a root that travels at least IN_PLACE_ROOT_FRACTION of what the feet ever reach is no
+    # in-place cycle (the belt is never faster than the feet): skip the mode search
+    if root_speed >= IN_PLACE_ROOT_FRACTION * float(np.quantile(np.hypot(vel[..., 0], vel[..., 2]), 0.95)):
+        return out
+    if joints is not None:
         # the velocity of the joint that is lowest at t, not of "the lowest point": where two
         # joints stand on the ground together (digits flat) the lowest flips between them, and
         # its difference would be the digit's length per frame
         p, arg = joints
         flat = ((p[t + 1] - p[t - 1]) * (fps / 2.0)).reshape(-1, p.shape[2], 3)
         vel = flat[np.arange(flat.shape[0]), arg[t].ravel()].reshape(t.size, p.shape[1], 3)
-    # a root that travels at least IN_PLACE_ROOT_FRACTION of what the feet ever reach is no
-    # in-place cycle (the belt is never faster than the feet): skip the mode search
-    if root_speed >= IN_PLACE_ROOT_FRACTION * float(np.quantile(np.hypot(vel[..., 0], vel[..., 2]), 0.95)):
-        return out
     vel_all = vel.reshape(-1, 3)
     # low relative to the body, so that a clip that climbs (an inclined belt) still works
     y = low[t, :, 1] - root[t, None, 1]
@@ -580,7 +581,7 @@ def _setup(motion, rig, height, speed, min_phase, min_gap) -> dict:
     min_phase_s = MIN_DURATION_REL * tau if min_phase is None else _sup._nonneg(min_phase, "min_phase")
     min_gap_s = MIN_DURATION_REL * tau if min_gap is None else _sup._nonneg(min_gap, "min_gap")
     return {"fps": fps, "n": motion.n_frames, "legs": legs, "L": L,
-            "p": pos[:, _sup.distal_joints(motion, rig)],
+            "p": np.take(pos, _sup.distal_joints(motion, rig).ravel(), axis=1).reshape(motion.n_frames, 4, 3, 3),
             "root": pos[:, motion.skeleton.index(rig.spine["pelvis"])],
             "h_user": _sup.parse_threshold(height, "height", L),
             "v_user": _sup.parse_threshold(speed, "speed", L),
