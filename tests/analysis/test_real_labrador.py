@@ -11,8 +11,8 @@ tests assert what the motion itself proves and what the literature bounds:
   "Duty factors of dogs");
 * one locomotion pattern for all clips of the dog.
 
-The rig is mapped with ``tests/data/rigs/labrador_real.toml`` (the automatic mapping of this
-3ds Max Biped rig is the other half of issue 11: its fore-paw nubs point anywhere).
+The rig is mapped automatically, as a user's command does; a test holds that the automatic
+mapping is the hand-written role map ``tests/data/rigs/labrador_real.toml`` on every clip.
 """
 
 from __future__ import annotations
@@ -42,10 +42,20 @@ DUTY = {"walk": (0.5, 0.8), "amble": (0.3, 0.55), "trot": (0.25, 0.55), "pace": 
 
 def _load(path):
     from mkmquad.formats import load_motion
-    from mkmquad.rigging import load_role_map, map_quadruped
+    from mkmquad.rigging import map_quadruped
     motion = load_motion(path)
-    rig = map_quadruped(motion.skeleton, motion.positions, load_role_map(ROLE_MAP))
-    return motion, rig
+    return motion, map_quadruped(motion.skeleton, motion.positions, None)
+
+
+def test_the_automatic_mapping_is_the_hand_written_role_map():
+    from mkmquad.formats import load_motion
+    from mkmquad.rigging import load_role_map, map_quadruped
+    for p in CLIPS:
+        motion = load_motion(p)
+        auto = map_quadruped(motion.skeleton, motion.positions, None)
+        hand = map_quadruped(motion.skeleton, motion.positions, load_role_map(ROLE_MAP))
+        assert {f: dict(auto.legs[f]) for f in auto.legs} == {f: dict(hand.legs[f]) for f in hand.legs}, p.name
+        assert dict(auto.spine) == dict(hand.spine), p.name
 
 
 @pytest.fixture(scope="module")
