@@ -1,8 +1,7 @@
 """Shared pieces of support detection: the feet's distal joints, leg lengths, thresholds.
 
-Both detectors use them: :mod:`mkmquad.analysis.stance` (the detector of issue 11, what
-:func:`mkmquad.analysis.supports.detect` runs) and the one-floor detector in
-:mod:`mkmquad.analysis.supports` (``detect_flat``).  The constants and their reasons are in
+Used by :mod:`mkmquad.analysis.stance` (what :func:`mkmquad.analysis.supports.detect` runs)
+and :func:`mkmquad.analysis.supports.foot_signals`.  The constants and their reasons are in
 ``docs/supports.md``.
 """
 
