@@ -64,5 +64,7 @@ def run(input, output, *, frames=None, curves=False, automaton=False, height=Non
     if long_range and not automaton:
         shown = "; " + (f"{n_pages} pages, one per {pages.window_frames(sup.fps)}-frame window, overview strip on "
                         "each" if n_pages > 1 else pages.describe_windows(span, windows, sup.fps))
+        if n_pages == 1 and len(windows) > 1:
+            shown += "; --frames A:B for another window, -o NAME.pdf for one page per window"
     return CommandResult(doc, (str(output),), [], list(inp.warnings),
                          [f"wrote {output} (gait: {report.gait}{shown})"])

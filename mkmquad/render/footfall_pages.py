@@ -141,14 +141,14 @@ def draw_overview(ax, supports, report, span, window, *, colors, tints, rows) ->
 
 
 def describe_windows(span, windows, fps: float) -> str:
-    """One line for the user: which frames a chart shows and how to see the rest."""
+    """Which frames a chart shows in detail, of which range (facts; the command adds how to
+    see the other windows)."""
     a, b = span
     if len(windows) <= 1:
         return f"frames [{a}, {b})"
     wa, wb = windows[0]
     return (f"frames [{wa}, {wb}) of [{a}, {b}) in detail (the first {(wb - wa) / float(fps):.3g} s window of "
-            f"{len(windows)}; overview strip above); --frames A:B for another window, "
-            f"-o NAME.pdf for one page per window")
+            f"{len(windows)}; overview strip above)")
 
 
 def save_pages(figures, path) -> int:

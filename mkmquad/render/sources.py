@@ -370,7 +370,7 @@ def _bvh_parts(outdir, animals, role_map=None):
         if not os.path.isfile(path):
             raise FormatError(outdir, f"no motion for animal {a['name']!r}",
                               expected=f"{HERD} or {os.path.basename(path)}",
-                              found="neither (summary only: animate --format none?)")
+                              found="neither (a summary only: the scene was animated without motion output)")
         m = load_motion(path)
         rig = map_quadruped(m.skeleton, m.positions, role_map)
         sup = detect(m, rig)

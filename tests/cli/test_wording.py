@@ -27,8 +27,6 @@ ALLOWED = {
     ("formats/fbx/protocol.py", "--worker"),   # the worker subprocess's own argv
     ("formats/fbx/worker.py", "--worker"),
     ("formats/fbx/worker.py", "--fps"),        # metadata value frame_rate_source (docs/fbx.md)
-    ("render/footfall_pages.py", "--frames"),  # chart caption (render/: runtime helper)
-    ("render/sources.py", "--format"),         # (render/: runtime helper)
 }
 
 

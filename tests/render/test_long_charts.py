@@ -143,8 +143,15 @@ def test_cli_default_chart_of_20000_frames(run_cli, monkeypatch, tmp_path, gallo
 def test_the_human_line_says_which_frames_are_drawn():
     text = pages.describe_windows((0, 20_000), pages.detail_windows(0, 20_000, 40.0), 40.0)
     assert text.startswith("frames [0, 400) of [0, 20000) in detail (the first 10 s window of 50")
-    assert "--frames A:B" in text and ".pdf" in text
+    assert "--frames" not in text  # the command says how to see the rest (commands/plot_gait)
     assert pages.describe_windows((5, 50), [(5, 50)], 40.0) == "frames [5, 50)"
+
+
+def test_cli_says_how_to_see_the_other_windows(run_cli, tmp_path, gallop_20000):
+    res = run_cli("plot-gait", gallop_20000, "-o", tmp_path / "w.png", "--frames", "0:2000")
+    assert res.exit_code == 0, res.stderr
+    assert "frames [0, 400) of [0, 2000) in detail" in res.stderr
+    assert "--frames A:B for another window, -o NAME.pdf for one page per window" in res.stderr
 
 
 def test_cli_frames_window_and_pdf_pages(run_cli, tmp_path, gallop_20000):
