@@ -1,4 +1,4 @@
-"""Locomotion pattern from anatomy (issue 11, item 4; docs/supports.md section 6).
+"""Locomotion pattern from anatomy (docs/supports.md section 6).
 
 How the distal segments lie while the foot supports, over the **locomotion** support frames
 only (sitting and lying frames would vote for plantigrade), measured against each foot's own

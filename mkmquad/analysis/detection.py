@@ -28,7 +28,7 @@ class DetectionSettings:
     pattern : str or None
         Imposed locomotion pattern (``plantigrade``, ``digitigrade``, ``unguligrade``).
     contact_levels : str or sequence of 4 float or None
-        Contact level of each foot ``LF,RF,LH,RH`` (metres, Y up; issue 11); default: estimated
+        Contact level of each foot ``LF,RF,LH,RH`` (metres, Y up); default: estimated
         per foot with the floor's tilt.
     """
 

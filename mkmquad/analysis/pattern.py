@@ -211,7 +211,7 @@ def classify_pattern(motion, rig: QuadrupedRig, supports: SupportPhases, *, over
         "basis": basis,
         "rule": RULE,
     }
-    # issue 11: the value comes from how the distal segments lie during locomotion supports
+    # the value comes from how the distal segments lie during locomotion supports
     # (mkmquad.analysis.anatomy); the height rule above stays as evidence
     from mkmquad.analysis.anatomy import CONFIDENT, classify_anatomy
     value, confidence, anat = classify_anatomy(motion, rig, supports)

@@ -153,7 +153,7 @@ def isolated_supports(step, hj, contact, h, tol):
 def noise_sigma(p_low, still) -> float:
     """Position noise (metres) from second differences of the feet's lowest joints over
     still frames: lower quartile of ``|p[t+1] - 2p[t] + p[t-1]|`` / (0.3186 sqrt 6), the
-    estimator of the detector before issue 11 (``bench/legacy_supports.py``).  ``p_low (F, 4, 3)``."""
+    estimator of the earlier one-floor detector (``bench/legacy_supports.py``).  ``p_low (F, 4, 3)``."""
     if p_low.shape[0] < 3:
         return 0.0
     d2 = p_low[2:] - 2 * p_low[1:-1] + p_low[:-2]
@@ -164,7 +164,7 @@ def noise_sigma(p_low, still) -> float:
 
 
 def _robust_rms(d) -> float:
-    """The robust noise estimate of the planted feet (as before issue 11):
+    """The robust noise estimate of the planted feet (as in the earlier one-floor detector):
     a start ``s0 = 1.4826 median |d|``, the RMS of the deviations within ``NOISE_CLIP s0``
     divided by ``NOISE_CLIP_GAIN``."""
     d = np.abs(d.ravel())
@@ -655,7 +655,7 @@ def _decide(cfg, kin, sigma, levels) -> dict:
         planted = min(planted, about_mean)
     noise_source = "second differences of the stiller frames"
     if n_dev >= _sup.NOISE_MIN_SAMPLES and planted > 0:
-        # it replaces the first estimate (as in the detector before issue 11): second
+        # it replaces the first estimate (as in the earlier one-floor detector): second
         # differences of the stiller frames include feet that still move a little
         sigma, noise_source = planted, "spread of planted feet (about their path or mean, the smaller)"
         h_new, v_new = _proposed(cfg, sigma)

@@ -9,8 +9,8 @@ The public entry points of support detection:
                                          height above one ground, its speed (what the gait
                                          and encode commands show and use)
 
-and the rig helpers (:mod:`mkmquad.analysis.feet`) re-exported.  The one-floor detector
-that issue 11 replaced lives in ``bench/legacy_supports.py`` for the comparison tables.
+and the rig helpers (:mod:`mkmquad.analysis.feet`) re-exported.  The earlier one-floor
+detector lives in ``bench/legacy_supports.py`` for the comparison tables.
 """
 
 from __future__ import annotations
@@ -172,8 +172,8 @@ def foot_signals(motion, rig: QuadrupedRig, ground: float | None = None) -> Foot
 
 
 def detect(motion, rig: QuadrupedRig, **options) -> SupportPhases:
-    """Support phases of the four feet: :func:`mkmquad.analysis.stance.detect` (issue 11:
-    per-foot contact levels, tilted floor, in-place cycles, paw roll).  The options are
+    """Support phases of the four feet: :func:`mkmquad.analysis.stance.detect`
+    (per-foot contact levels, tilted floor, in-place cycles, paw roll).  The options are
     that function's (the one-floor detector it replaced: ``bench/legacy_supports.py``)."""
     from mkmquad.analysis.stance import detect as _detect
     return _detect(motion, rig, **options)
