@@ -447,11 +447,14 @@ def _legs(W, nrm, tgt, sub, stance, k, legs, seg, bounds, has_ph, unreach, tmp):
 def eval_keys1(times, vals, t):
     """Piecewise-linear keys at ``t`` (constant outside): ``herd._eval_keys`` for one row."""
     K = times.size
-    c = 0
-    for i in range(K):
-        if times[i] <= t:
-            c += 1
-    i = min(max(c - 1, 0), K - 2)
+    lo, hi = 0, K                    # c = number of keys at or before t (times non-decreasing)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if times[mid] <= t:
+            lo = mid + 1
+        else:
+            hi = mid
+    i = min(max(lo - 1, 0), K - 2)
     t0, t1 = times[i], times[i + 1]
     u = min(max((t - t0) / (t1 - t0 if t1 > t0 else 1.0), 0.0), 1.0)
     return vals[i] + (vals[i + 1] - vals[i]) * u
