@@ -289,6 +289,7 @@ class Herd:
         self._plan_tables = (self.p_bounds, self.p_stance, self.p_t0, self.p_t1, self.sync_k, self.sync_p,
                              self.sync_w, self.sync_r, self.sync_n)
         self._init_state(specs)
+        self._warm()
 
     def _init_plans(self, lib):
         """The library's plans padded into arrays (``p_*``, ``sync_*``) for per-animal lookups
@@ -443,33 +444,47 @@ class Herd:
         return self.positions
 
     def _advance(self, dt):
-        """Steps 1-3 (speed, gait selection, clocks, transitions, path) for every animal:
-        :func:`mkmquad.animation.kernels.advance`, in place on the state arrays."""
-        self._kernels.advance(
-            dt, self.time, self.cmd_times, self.cmd_vals, self.natural, self.period, self.leg_length,
-            RATE_RANGE[0], RATE_RANGE[1], HYSTERESIS, ACCELERATION,
-            self.pair_index, self.p_t0, self.p_t1, self.p_r0, self.p_r1, self.p_mk, self.p_mf,
-            self.in_transition, self.clip, self.pending, self.target_clip, self.pair, self.phase, self.speed,
-            self.tau, self.rho, self.v0, self.v1, self.position, self.head_times, self.head_vals, self.heading)
+        """Steps 1-3 (speed, gait selection, clocks, transitions, heading, path) for every
+        animal: :func:`mkmquad.animation.kernels.advance`, in place on the state arrays."""
+        self._kernels.advance(*self._advance_args(dt))
 
     def _pose_group(self, g: _Group):
         """Pose one template's animals (steps 4-8):
         :func:`mkmquad.animation.kernels.pose_group`, one compiled loop over them."""
+        self._kernels.pose_group(*self._pose_args(g))
+
+    def _advance_args(self, dt):
+        return (float(dt), self.time, self.cmd_times, self.cmd_vals, self.natural, self.period, self.leg_length,
+                RATE_RANGE[0], RATE_RANGE[1], HYSTERESIS, ACCELERATION,
+                self.pair_index, self.p_t0, self.p_t1, self.p_r0, self.p_r1, self.p_mk, self.p_mf,
+                self.in_transition, self.clip, self.pending, self.target_clip, self.pair, self.phase, self.speed,
+                self.tau, self.rho, self.v0, self.v1, self.position, self.head_times, self.head_vals, self.heading)
+
+    def _pose_args(self, g: _Group):
         sl = g.sl
         J = g.parents.size
-        self._kernels.pose_group(
-            g.kernel_tables, g.kernel_skeleton,
-            (self.clip[sl], self.phase[sl], self.in_transition[sl], self.target_clip[sl], self.pair[sl],
-             self.tau[sl], self.on, self.duty, self.period),
-            self._plan_tables,
-            (self.loco_priority[sl], self.l_parts, self.l_action[sl], self.l_start[sl], self.l_end[sl],
-             self.l_valid[sl], self.l_ptimes_p[sl], self.l_pvals_p[sl], self.delta_p, self.log_eps, self.act_fps,
-             g.n_loco, self.time),
-            (self.scale[sl], self.heading[sl], self.position[sl]),
-            self._ground + (self.started, self.contact[sl], self.footprint[sl], self.lift_xz[sl], self.lift_y[sl],
-                            self.clearance[sl]),
-            (self.positions[sl, :J], self.target[sl], self.lowering[sl], self.unreachable[sl], self.weights[sl],
-             self.body_phase[sl]))
+        return (g.kernel_tables, g.kernel_skeleton,
+                (self.clip[sl], self.phase[sl], self.in_transition[sl], self.target_clip[sl], self.pair[sl],
+                 self.tau[sl], self.on, self.duty, self.period),
+                self._plan_tables,
+                (self.loco_priority[sl], self.l_parts, self.l_action[sl], self.l_start[sl], self.l_end[sl],
+                 self.l_valid[sl], self.l_ptimes_p[sl], self.l_pvals_p[sl], self.delta_p, self.log_eps,
+                 self.act_fps, g.n_loco, self.time),
+                (self.scale[sl], self.heading[sl], self.position[sl]),
+                self._ground + (self.started, self.contact[sl], self.footprint[sl], self.lift_xz[sl],
+                                self.lift_y[sl], self.clearance[sl]),
+                (self.positions[sl, :J], self.target[sl], self.lowering[sl], self.unreachable[sl],
+                 self.weights[sl], self.body_phase[sl]))
+
+    def _warm(self):
+        """Load the kernels for this herd's argument types (numba's cache; compiled on the
+        first run on a machine) without running them, so that the first ``step`` costs what
+        the others do."""
+        import numba
+
+        self._kernels.advance.compile(tuple(numba.typeof(a) for a in self._advance_args(0.0)))
+        for g in self.groups:
+            self._kernels.pose_group.compile(tuple(numba.typeof(a) for a in self._pose_args(g)))
 
     # ------------------------------------------------------------------ export
     def local_rotations(self, positions=None) -> np.ndarray:
