@@ -170,17 +170,15 @@ def _fore_hind(ctx, pa, pb):
             named -= np.sign(side)
     if abs(named) >= 1.0:
         return (pa, pb, "names") if named > 0 else (pb, pa, "names")
-    # The pose: toes point forward, the body travels forward, the head end is higher, and
-    # (weakly) the hierarchy usually starts at the hips.
+    # The pose: toes point forward, the head end is higher, and (weakly) the hierarchy usually
+    # starts at the hips.  Not the travel: an in-place clip (game cycles, treadmills) has
+    # none, and the same rig must map the same way whatever its motion.
     feet, total = 0.0, 0.0
     for lg in pa + pb:
         v = ctx.ref[lg.roles["extremity"]] - ctx.ref[lg.roles["distal"]]
         feet += float(_horizontal(v) @ axis)
         total += float(np.linalg.norm(v))
     score = 2.0 * (feet / total if total > 0 else 0.0)
-    trav = float(ctx.travel @ axis) / ctx.size
-    if abs(trav) > 0.2:
-        score += 3.0 * float(np.clip(trav, -1.0, 1.0))
     ends_a = [ctx.h(j) for j in rest if float(ctx.ref[j] @ axis) > float(ca @ axis)]
     ends_b = [ctx.h(j) for j in rest if float(ctx.ref[j] @ axis) < float(cb @ axis)]
     if ends_a and ends_b:
@@ -191,7 +189,7 @@ def _fore_hind(ctx, pa, pb):
         score -= 0.3
     if abs(score) < 0.05:
         ctx.notes.append("fore/hind could hardly be told from the pose; check the rig or give a role map")
-    ctx.notes.append("fore/hind from the pose (toes, travel, head height)")
+    ctx.notes.append("fore/hind from the pose (toes, head height)")
     return (pa, pb, "topology") if score > 0 else (pb, pa, "topology")
 
 

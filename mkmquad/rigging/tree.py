@@ -16,7 +16,7 @@ from mkmquad.rigging.nubs import horselink_weights
 # =========================================================================== geometry helpers
 
 def _reference_pose(skeleton, positions):
-    """A pose to read geometry from, and the horizontal travel of the body.
+    """A pose to read geometry from.
 
     With positions: the median over (at most 16) sampled frames of each joint, after moving
     every frame's centroid to the vertical axis and its lowest joint to height 0, so a
@@ -36,13 +36,40 @@ def _reference_pose(skeleton, positions):
             q[..., 0] -= centroid[:, None, 0]
             q[..., 2] -= centroid[:, None, 2]
             q[..., 1] -= np.nanmin(q[..., 1], axis=1, keepdims=True)
-            ref = np.nanmedian(q, axis=0)
-            travel = centroid[-1] - centroid[0]
-            travel[1] = 0.0
-            return ref, travel
+            return np.nanmedian(q, axis=0)
     if skeleton.is_flat and skeleton.n_joints > 1:
-        return None, np.zeros(3)
-    return rest_positions(skeleton), np.zeros(3)
+        return None
+    return rest_positions(skeleton)
+
+
+def _in_ground_frame(p):
+    """Positions ``(F, J, 3)`` seen from the ground: minus ``g t``, ``g`` the ground's velocity.
+
+    Two readings of a clip: the ground is still and the body travels (``g = 0``), or the
+    body stays in place and the ground moves under it as a belt (game cycles, treadmill
+    captures), ``g = m`` the median step of the joint lowest at each frame (metres per
+    frame).  In place when the body's mean step ``u`` (the joints' centroid) is smaller than
+    its step relative to that belt, ``|u| < |u - m|``: the feet sweep back more than the body
+    moves.  Evidence read from motion (a nub that moves while its parent stays) is then the
+    same whether the body or the ground moves.  A clip that travels is read as it is: its
+    lowest joint is not always a supporting foot (a rig's nub can swing under the floor).
+    """
+    n = p.shape[0]
+    if n < 2:
+        return p
+    h = np.where(np.isnan(p[:-1, :, 1]), np.inf, p[:-1, :, 1])
+    low = np.argmin(h, axis=1)                                     # (F-1,)
+    rows = np.arange(n - 1)
+    step = p[rows + 1, low] - p[rows, low]                         # (F-1, 3)
+    ok = np.all(np.isfinite(step), axis=1)
+    centroid = np.nanmean(p, axis=1)                               # (F, 3)
+    if not ok.any() or not np.all(np.isfinite(centroid[[0, -1]])):
+        return p
+    m = np.median(step[ok], axis=0)
+    u = (centroid[-1] - centroid[0]) / (n - 1)
+    if not np.linalg.norm(u) < np.linalg.norm(u - m):
+        return p
+    return p - np.arange(n, dtype=np.float64)[:, None, None] * m[None, None, :]
 
 
 def _horizontal(v):
@@ -62,7 +89,7 @@ class _Ctx:
         self.n = skel.n_joints
         self.parents = [int(p) for p in skel.parents]
         self.hints = [parse_joint_name(n) for n in skel.names]
-        self.ref, self.travel = _reference_pose(skel, positions)
+        self.ref = _reference_pose(skel, positions)
         self.positions = None
         if positions is not None and self.ref is not None:
             p = np.asarray(positions, dtype=np.float64)
@@ -89,6 +116,8 @@ class _Ctx:
         else:
             self.size, self.ground, self.height = 1.0, 0.0, 1.0
             self.zero = [False] * self.n
+        if self.positions is not None:
+            self.positions = _in_ground_frame(self.positions)
         self.notes = []
 
     # -- hierarchy

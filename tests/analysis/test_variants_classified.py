@@ -62,10 +62,6 @@ def test_variant_is_classified_as_its_source(tmp_path, name, kind):
     from mkmquad.commands import gait
     from mkmquad.formats import save_motion
     exp = json.loads((SAMPLES / f"{name}.expected.json").read_text())
-    if name == "horse_amble_nophalanx" and "in place" in kind:
-        pytest.xfail("known miss (reported, rigging): the automatic mapping of the in-place BVH takes the "
-                     "fore legs as clavicle -> upperarm -> lowerarm -> hand (the End Site hand_*_end left "
-                     "out), so the fore feet never support; with the generator's rig the supports are exact")
     if float(exp.get("turn") or 0.0) and kind != "along x" and kind != "mm":
         pytest.skip("a turning path is no loop (its heading changes) and has no single belt velocity")
     out = BENCH.synth_at({**exp, "noise": 0.0}, 60.0)

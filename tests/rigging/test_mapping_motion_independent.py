@@ -1,0 +1,97 @@
+"""The same rig maps the same way whatever its motion (issue 11: "BVH and FBX of one rig map
+identically"; the in-place variant of horse_amble_nophalanx mapped its fore legs clavicle ->
+upperarm -> lowerarm -> hand).
+
+Truth is the generator's own role table (``SynthResult.truth["rig"]``): every sample's
+generator call is rerun without noise, and the travelling clip, its in-place variant (root
+travel removed, the stance feet sweeping back as on a treadmill), one stride of it in place
+and the clip turned to travel along X must all map to that table.  On the shared Labrador
+captures (skipped when absent) each clip and its in-place variant map alike.
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+
+import numpy as np
+import pytest
+
+from mkmquad.rigging import map_quadruped
+from mkmquad.synth import artefacts as A
+from mkmquad.synth import synthesize
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+SAMPLES = ROOT / "sample_motions"
+REAL = ROOT.parent / "shared" / "data" / "real" / "labrador"
+LABRADOR_MAP = ROOT / "tests" / "data" / "rigs" / "labrador_real.toml"
+
+
+def _moving_samples():
+    out = []
+    for p in sorted(SAMPLES.glob("*.expected.json")):
+        exp = json.loads(p.read_text())
+        if exp.get("gait") not in (None, "stand") and not float(exp.get("turn") or 0.0):
+            out.append(p.name[: -len(".expected.json")])
+    return out
+
+
+def _synth(exp):
+    gp = exp.get("gait_parameters", {})
+    length = {"strides": gp["strides"]} if gp.get("strides") else {"duration": exp["duration"]}
+    return synthesize(exp["animal"], exp["gait"], fps=float(exp["fps"]), names=exp["names"],
+                      phalanx=bool(exp["phalanx"]), seed=int(exp.get("seed") or 0), **length)
+
+
+def _variants(res):
+    m, contact = res.motion, np.asarray(res.contact, bool)
+    rig = map_quadruped(m.skeleton, m.positions)
+    td = np.flatnonzero(np.diff(contact[:, 2].astype(int)) == 1) + 1
+    per = int(np.median(np.diff(td)))
+    cycle, _ = A.single_cycle(m, contact, per, start=per // 3)
+    return {"travelling": m, "in place": A.in_place(m, rig)[0],
+            "single cycle in place": A.in_place(cycle, rig)[0], "along x": A.along_x(m)}
+
+
+@pytest.mark.parametrize("name", _moving_samples())
+def test_every_variant_maps_to_the_generators_roles(name):
+    exp = json.loads((SAMPLES / f"{name}.expected.json").read_text())
+    res = _synth(exp)
+    truth = res.truth["rig"]
+    for kind, m in _variants(res).items():
+        got = map_quadruped(m.skeleton, m.positions).to_dict()
+        assert got["legs"] == truth["legs"], (kind, got["legs"])
+        assert got["spine"] == truth["spine"], (kind, got["spine"])
+
+
+def _roles(rig):
+    d = rig.to_dict()
+    return d["spine"], d["legs"]
+
+
+REAL_FILES = sorted(REAL.glob("*.bvh")) if REAL.is_dir() else []
+#: the one clip whose in-place variant still maps differently (reported): its lowest joint is
+#: a swinging nub (Bip01_*_Finger0Nub, Bip01_*_Toe0Nub) in most frames, so the median step
+#: of the lowest joint is not the belt's, and Bip01_*_Toe0Nub is kept as the hind extremity
+REAL_MISS = {"dog_quad_walkrun_007"}
+
+
+@pytest.mark.skipif(not REAL_FILES, reason=f"no real captures at {REAL}")
+@pytest.mark.parametrize("path", REAL_FILES, ids=lambda p: p.stem)
+def test_real_clips_map_alike_with_the_root_travel_removed(path):
+    """The pelvis' mean horizontal travel removed (a treadmill: the ground moves back at a
+    constant velocity), as ``mkmquad.synth.artefacts.in_place`` does; the travelling clip
+    maps as docs/rig.md argues (``tests/data/rigs/labrador_real.toml``)."""
+    from mkmquad.core.motion import Motion
+    from mkmquad.formats import load_motion
+    from mkmquad.rigging import load_role_map
+    m = load_motion(path)
+    rig = map_quadruped(m.skeleton, m.positions)
+    assert _roles(rig) == _roles(map_quadruped(m.skeleton, m.positions, load_role_map(LABRADOR_MAP)))
+    if path.stem in REAL_MISS:
+        pytest.xfail("known miss: the lowest joint is a swinging nub in most frames, the belt estimate is off")
+    pelvis = m.positions[:, m.skeleton.index(rig.spine["pelvis"])]
+    t = np.arange(m.n_frames) / m.fps
+    travel = (pelvis[-1] - pelvis[0]) / t[-1] * t[:, None] * np.array([1.0, 0.0, 1.0])
+    still = Motion(m.skeleton, m.fps, m.positions - travel[:, None, :])
+    assert _roles(map_quadruped(still.skeleton, still.positions)) == _roles(rig)
