@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import sys
+import threading
 
 import click
 
@@ -43,8 +44,23 @@ def animate(scene, outdir, fmt, timing, as_json):
         def progress(n_frames):
             if not sys.stderr.isatty():
                 return None
-            bar = stack.enter_context(click.progressbar(length=n_frames, label="animate", file=sys.stderr))
-            return bar.update
+            # numba compiles the runtime's kernels on a machine's first run (about a minute,
+            # cached afterwards): say so when the first frame is slow to come
+            note = threading.Timer(3.0, click.echo, ("mkmquad: compiling the animation runtime for "
+                                                     "this machine (once; later runs load it from "
+                                                     "the cache) ...",), {"err": True})
+            note.daemon = True
+            note.start()
+            stack.callback(note.cancel)
+            bar = []  # opened at the first frame, so that its rate is the runtime's, not the compiler's
+
+            def tick(k):
+                if not bar:
+                    note.cancel()
+                    bar.append(stack.enter_context(click.progressbar(length=n_frames, label="animate",
+                                                                     file=sys.stderr)))
+                bar[0].update(k)
+            return tick
 
         result = command.run(scene, outdir, fmt=fmt, timing=timing, progress=progress)
     show(result, as_json, messages=True)
