@@ -396,6 +396,17 @@ class Herd:
         self.started = False
         self.positions = np.full((A, self.J, 3), np.nan)
         self.body_phase = np.zeros((A, 2))
+        # kernels.advance's memo: key cursors, the clip costs of the last command, the
+        # heading's sine and cosine (NaN: not computed yet)
+        C = self.natural.shape[1]
+        self.key_cursor = np.zeros((A, 2), dtype=np.int64)
+        self.cost_cmd = np.full(A, np.nan)
+        self.cost_tab = np.zeros((A, C))
+        self.cost_key = np.zeros((A, C))
+        self.trig_heading = np.full(A, np.nan)
+        self.heading_trig = np.zeros((A, 2))
+        self._memo = (self.key_cursor, self.cost_cmd, self.cost_tab, self.cost_key, self.trig_heading,
+                      self.heading_trig)
 
 
     # ------------------------------------------------------------------ selection
@@ -458,7 +469,8 @@ class Herd:
                 RATE_RANGE[0], RATE_RANGE[1], HYSTERESIS, ACCELERATION,
                 self.pair_index, self.p_t0, self.p_t1, self.p_r0, self.p_r1, self.p_mk, self.p_mf,
                 self.in_transition, self.clip, self.pending, self.target_clip, self.pair, self.phase, self.speed,
-                self.tau, self.rho, self.v0, self.v1, self.position, self.head_times, self.head_vals, self.heading)
+                self.tau, self.rho, self.v0, self.v1, self.position, self.head_times, self.head_vals, self.heading,
+                self._memo)
 
     def _pose_args(self, g: _Group):
         sl = g.sl
@@ -470,7 +482,7 @@ class Herd:
                 (self.loco_priority[sl], self.l_parts, self.l_action[sl], self.l_start[sl], self.l_end[sl],
                  self.l_valid[sl], self.l_ptimes_p[sl], self.l_pvals_p[sl], self.delta_p, self.log_eps,
                  self.act_fps, g.n_loco, self.time),
-                (self.scale[sl], self.heading[sl], self.position[sl]),
+                (self.scale[sl], self.heading_trig[sl], self.position[sl]),
                 self._ground + (self.started, self.contact[sl], self.footprint[sl], self.lift_xz[sl],
                                 self.lift_y[sl], self.clearance[sl]),
                 (self.positions[sl, :J], self.target[sl], self.lowering[sl], self.unreachable[sl],

@@ -63,22 +63,34 @@ def ground_params(ground):
 @njit(**_INL)
 def ground_height(kind, par, grid, x, z):
     """The height of :mod:`mkmquad.animation.ground`'s grounds at ``(x, z)`` (same formulas)."""
-    if kind == SLOPE:
-        return par[0] * z
-    if kind == STEPS:
-        return par[0] * math.floor(z / par[1])
+    gp = (par[0], par[1], par[2], par[3], par[4])
     if kind == HEIGHTMAP:
-        if not (math.isfinite(x) and math.isfinite(z)):
-            return math.nan
-        h, w = par[3], par[4]
-        gx = min(max((x - par[0]) / par[2], 0.0), w - 1.0)
-        gz = min(max((z - par[1]) / par[2], 0.0), h - 1.0)
-        k0, i0 = int(gx), int(gz)
-        tx, tz = gx - k0, gz - i0
-        top = grid[i0, k0] + (grid[i0, k0 + 1] - grid[i0, k0]) * tx
-        bottom = grid[i0 + 1, k0] + (grid[i0 + 1, k0 + 1] - grid[i0 + 1, k0]) * tx
-        return top + (bottom - top) * tz
-    return par[0]
+        return _bilinear(grid, gp, x, z) if (math.isfinite(x) and math.isfinite(z)) else math.nan
+    return _analytic(kind, gp, z)
+
+
+@njit(**_INL)
+def _analytic(kind, gp, z):
+    """:func:`ground_height` of the flat, slope and steps grounds (``gp``: its params, a tuple)."""
+    if kind == SLOPE:
+        return gp[0] * z
+    if kind == STEPS:
+        return gp[0] * math.floor(z / gp[1])
+    return gp[0]
+
+
+@njit(**_INL)
+def _bilinear(grid, gp, x, z):
+    """:func:`ground_height` of a heightmap at finite ``(x, z)``.  Straight-line code, so the
+    reference count of ``grid`` inlined here is pruned (in a branchy helper it is not)."""
+    h, w = gp[3], gp[4]
+    gx = min(max((x - gp[0]) / gp[2], 0.0), w - 1.0)
+    gz = min(max((z - gp[1]) / gp[2], 0.0), h - 1.0)
+    k0, i0 = int(gx), int(gz)
+    tx, tz = gx - k0, gz - i0
+    top = grid[i0, k0] + (grid[i0, k0 + 1] - grid[i0, k0]) * tx
+    bottom = grid[i0 + 1, k0] + (grid[i0 + 1, k0 + 1] - grid[i0 + 1, k0]) * tx
+    return top + (bottom - top) * tz
 
 
 # --------------------------------------------------------------------------- leg solver
@@ -108,6 +120,14 @@ def fit_triangle1(a, b, limb, amin, amax, bmin, bmax):
 def place1(out, o0, o1, o2, t0, t1, t2, n0, n1, n2, a, b):
     """:func:`mkmquad.core.geometry.place` for one apex, written into ``out (3,)``: the
     intersection of spheres ``(o, a)``, ``(o + t, b)`` and the half-plane of normal ``n``."""
+    out[0], out[1], out[2] = _apex(o0, o1, o2, t0, t1, t2, n0, n1, n2, a, b)
+
+
+@njit(**_INL)
+def _apex(o0, o1, o2, t0, t1, t2, n0, n1, n2, a, b):
+    """:func:`place1` returning the apex ``(x, y, z)``: no array argument, so no reference
+    count per call (an output array inlined into branchy code keeps two atomic operations
+    per call that numba's pruning cannot remove)."""
     d = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
     if d > 0:
         inv = 1.0 / d
@@ -131,20 +151,18 @@ def place1(out, o0, o1, o2, t0, t1, t2, n0, n1, n2, a, b):
         v0, v1, v2 = v0 / vn, v1 / vn, v2 / vn
     z = (a * a - b * b + d * d) / (2.0 * d) if d > 0 else 0.0
     y = math.sqrt(max((a - z) * (a + z), 0.0))
-    out[0] = o0 + z * u0 + y * v0
-    out[1] = o1 + z * u1 + y * v1
-    out[2] = o2 + z * u2 + y * v2
+    return o0 + z * u0 + y * v0, o1 + z * u1 + y * v1, o2 + z * u2 + y * v2
 
 
 # --------------------------------------------------------------------------- sampling
 
 @njit(**_INL)
-def _row(count, base, clip, frame):
-    """Table row of ``frame`` of ``clip`` and the weight of the next row (clamped)."""
-    n = count[clip]
+def _row(n, b0, frame):
+    """Table row of ``frame`` of a clip of ``n`` rows from row ``b0`` and the weight of the
+    next row (clamped)."""
     f = min(max(frame, 0.0), n - 1.0)
     i0 = min(int(f), n - 2)
-    return base[clip] + i0, f - i0
+    return b0 + i0, f - i0
 
 
 @njit(**_INL)
@@ -184,15 +202,15 @@ def _blend_transition(X, XB, B, pos, bl, parents, joints, row_a, w_a, row_b, w_b
 
 
 @njit(**_INL)
-def _blend_layers(X, B, pos, bl, legtab, legq, parents, joints, part, closure, wts, rows, ws, nl):
+def _blend_layers(X, B, pos, bl, legtab, legq, parents, joints, part, closure, wts, a, rows, ws, nl):
     """Φ-weighted layers: body bones of the parts a layer touches (and the joints below them)
     rebuilt from the weighted bones and lengths; the legs' quantities weighted alike.
-    ``wts (1 + L, P)``: locomotion then layer weights; ``rows, ws (L,)``: layer table rows;
+    ``wts[a] (1 + L, P)``: locomotion then layer weights; ``rows, ws (L,)``: layer table rows;
     ``closure (J,)``: bit ``p`` set where body part ``p`` is on the joint's path from the root."""
     touched = 0
     for pt in range(FIRST_LEG_PART):
         for l in range(nl):
-            if wts[1 + l, pt] > 0:
+            if wts[a, 1 + l, pt] > 0:
                 touched |= 1 << pt
     if touched:
         for q in range(joints.size):
@@ -201,7 +219,7 @@ def _blend_layers(X, B, pos, bl, legtab, legq, parents, joints, part, closure, w
                 continue
             p = parents[j]
             pt = part[j]
-            w0 = wts[0, pt]
+            w0 = wts[a, 0, pt]
             ln = 0.0
             for d in range(3):
                 bo = X[j, d] - (X[p, d] if p >= 0 else 0.0)
@@ -209,7 +227,7 @@ def _blend_layers(X, B, pos, bl, legtab, legq, parents, joints, part, closure, w
                 B[j, d] = w0 * bo
             ell = w0 * math.sqrt(ln)
             for l in range(nl):
-                wl = wts[1 + l, pt]
+                wl = wts[a, 1 + l, pt]
                 if wl == 0.0:
                     continue
                 r, wr = rows[l], ws[l]
@@ -237,14 +255,14 @@ def _blend_layers(X, B, pos, bl, legtab, legq, parents, joints, part, closure, w
         pt = FIRST_LEG_PART + i
         lw = 0.0
         for l in range(nl):
-            lw += wts[1 + l, pt]
+            lw += wts[a, 1 + l, pt]
         if lw <= 0:
             continue
-        w0 = wts[0, pt]
+        w0 = wts[a, 0, pt]
         for k in range(legq.shape[1]):
             v = w0 * legq[i, k]
             for l in range(nl):
-                wl = wts[1 + l, pt]
+                wl = wts[a, 1 + l, pt]
                 if wl > 0:
                     r, wr = rows[l], ws[l]
                     q0 = legtab[r, i, k]
@@ -256,7 +274,7 @@ def _blend_layers(X, B, pos, bl, legtab, legq, parents, joints, part, closure, w
 def _sample_legs(legq, legtab, count, base, clip, frames, ph):
     """Reach, sub-chain lengths and plane normals ``(4, 14)`` of each leg at its own phase."""
     for i in range(4):
-        r, w = _row(count, base, clip, ph[i] * frames[clip])
+        r, w = _row(count[clip], base[clip], ph[i] * frames[clip])
         for k in range(legq.shape[1]):
             q0 = legtab[r, i, k]
             legq[i, k] = q0 + (legtab[r + 1, i, k] - q0) * w
@@ -265,32 +283,43 @@ def _sample_legs(legq, legtab, count, base, clip, frames, ph):
 # --------------------------------------------------------------------------- terrain
 
 @njit(**_INL)
-def _feet(tgt, E, stance, u, started, contact, fp, clear, lxz, ly, gkind, gpar, grid):
+def _feet(tgt, E, stance, u, started, a, contact, fp, clear, lxz, ly, gkind, gp, grid):
     """Extremity targets: footprints dropped on the ground at touchdown and held; in swing
     the clip's path with the lift-off offset faded out, never below the ground."""
     for i in range(4):
-        gE = ground_height(gkind, gpar, grid, E[i, 0], E[i, 2])
-        prev = contact[i] if started else False
+        x, z = E[i, 0], E[i, 2]
+        if gkind != HEIGHTMAP:
+            gE = _analytic(gkind, gp, z)
+        elif math.isfinite(x) and math.isfinite(z):
+            gE = _bilinear(grid, gp, x, z)
+        else:
+            gE = math.nan
+        prev = contact[a, i] if started else False
         st = stance[i]
         if st and not prev:
-            fp[i, 0], fp[i, 1], fp[i, 2] = E[i, 0], gE + E[i, 1], E[i, 2]
-            clear[i] = E[i, 1]
+            fp[a, i, 0], fp[a, i, 1], fp[a, i, 2] = E[i, 0], gE + E[i, 1], E[i, 2]
+            clear[a, i] = E[i, 1]
         if not started:
-            lxz[i, 0], lxz[i, 1] = 0.0, 0.0
-            ly[i] = gE
+            lxz[a, i, 0], lxz[a, i, 1] = 0.0, 0.0
+            ly[a, i] = gE
         if prev and not st:
-            lxz[i, 0], lxz[i, 1] = fp[i, 0] - E[i, 0], fp[i, 2] - E[i, 2]
-            ly[i] = fp[i, 1] - clear[i]
-        contact[i] = st
+            lxz[a, i, 0], lxz[a, i, 1] = fp[a, i, 0] - E[i, 0], fp[a, i, 2] - E[i, 2]
+            ly[a, i] = fp[a, i, 1] - clear[a, i]
+        contact[a, i] = st
         if st:
-            tgt[i, 0], tgt[i, 1], tgt[i, 2] = fp[i, 0], fp[i, 1], fp[i, 2]
+            tgt[i, 0], tgt[i, 1], tgt[i, 2] = fp[a, i, 0], fp[a, i, 1], fp[a, i, 2]
         else:
             uu = min(max(u[i], 0.0), 1.0)
             s = uu * uu * (3.0 - 2.0 * uu)
-            x = E[i, 0] + (1.0 - s) * lxz[i, 0]
-            z = E[i, 2] + (1.0 - s) * lxz[i, 1]
-            g = ground_height(gkind, gpar, grid, x, z)
-            tgt[i, 0], tgt[i, 1], tgt[i, 2] = x, max(E[i, 1] + (1.0 - s) * ly[i] + s * g, g), z
+            x = E[i, 0] + (1.0 - s) * lxz[a, i, 0]
+            z = E[i, 2] + (1.0 - s) * lxz[a, i, 1]
+            if gkind != HEIGHTMAP:
+                g = _analytic(gkind, gp, z)
+            elif math.isfinite(x) and math.isfinite(z):
+                g = _bilinear(grid, gp, x, z)
+            else:
+                g = math.nan
+            tgt[i, 0], tgt[i, 1], tgt[i, 2] = x, max(E[i, 1] + (1.0 - s) * ly[a, i] + s * g, g), z
 
 
 @njit(**_INL)
@@ -339,29 +368,29 @@ def _front_turn(c5, s5, q, v1, fl, ax0, ax2, hu0, hu2, S, F, reach, down):
 
 
 @njit(**_INL)
-def _girdles(W, J, nrm, tgt, E, stance, k, legs, totals, i_pelvis, i_bust, front, low, S, F, reach):
+def _girdles(W, a, J, nrm, tgt, E, stance, k, legs, totals, i_pelvis, i_bust, front, low, S, F, reach):
     """``hRoot = min(h3, h4, h6)`` lowers the whole body; ``hBust = min(h1, h2, h5)`` turns the
     front about the pelvis (:mod:`mkmquad.normalized.reach`'s rule, per animal).  In place on
-    ``W`` and the fore legs' normals; ``low (2,)`` receives the bust's and pelvis's lowering."""
+    ``W[a]`` and the fore legs' normals; ``low[a] (2,)`` receives the bust's and pelvis's lowering."""
     f_fore = 0.5 * ((tgt[0, 1] - E[0, 1]) + (tgt[1, 1] - E[1, 1]))
     f_hind = 0.5 * ((tgt[2, 1] - E[2, 1]) + (tgt[3, 1] - E[3, 1]))
-    h6 = W[i_pelvis, 1] + f_hind
+    h6 = W[a, i_pelvis, 1] + f_hind
     lowest = h6
     for i in range(2, 4):
         tot = totals[i] * k
         R = legs[i, 0]
-        dx, dz = W[R, 0] - tgt[i, 0], W[R, 2] - tgt[i, 2]
+        dx, dz = W[a, R, 0] - tgt[i, 0], W[a, R, 2] - tgt[i, 2]
         d2 = dx * dx + dz * dz
         if stance[i] and d2 < tot * tot:
-            allowed = tgt[i, 1] + math.sqrt(max(tot * tot - d2, 0.0)) - (W[R, 1] - W[i_pelvis, 1])
+            allowed = tgt[i, 1] + math.sqrt(max(tot * tot - d2, 0.0)) - (W[a, R, 1] - W[a, i_pelvis, 1])
             lowest = min(lowest, allowed)
     drop_p = max(h6 - lowest, 0.0)
     dy = f_hind - drop_p
     for j in range(J):
-        W[j, 1] += dy
-    p0, p1, p2 = W[i_pelvis, 0], W[i_pelvis, 1], W[i_pelvis, 2]
-    h5 = W[i_bust, 1] - f_hind + drop_p + f_fore
-    v0, v1, v2 = W[i_bust, 0] - p0, W[i_bust, 1] - p1, W[i_bust, 2] - p2
+        W[a, j, 1] += dy
+    p0, p1, p2 = W[a, i_pelvis, 0], W[a, i_pelvis, 1], W[a, i_pelvis, 2]
+    h5 = W[a, i_bust, 1] - f_hind + drop_p + f_fore
+    v0, v1, v2 = W[a, i_bust, 0] - p0, W[a, i_bust, 1] - p1, W[a, i_bust, 2] - p2
     length = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
     fl = math.sqrt(v0 * v0 + v2 * v2)
     if fl > 0:
@@ -379,8 +408,8 @@ def _girdles(W, J, nrm, tgt, E, stance, k, legs, totals, i_pelvis, i_bust, front
         R = legs[i, 0]
         reach[i] = totals[i] * k
         for d in range(3):
-            S[i, d] = W[R, d] - W[i_pelvis, d]
-            F[i, d] = tgt[i, d] - W[i_pelvis, d]
+            S[i, d] = W[a, R, d] - W[a, i_pelvis, d]
+            F[i, d] = tgt[i, d] - W[a, i_pelvis, d]
     ang, more = _front_turn(c5, s5, q, v1, fl, ax0, ax2, hu0, hu2, S, F, reach, stance)
     c, s = (math.cos(ang), math.sin(ang)) if more else (c5, s5)
     if s != 0.0:
@@ -391,29 +420,29 @@ def _girdles(W, J, nrm, tgt, E, stance, k, legs, totals, i_pelvis, i_bust, front
         r20, r21, r22 = ax2 * ax0 * C, ax0 * s, c + ax2 * ax2 * C
         for qq in range(front.size):
             j = front[qq]
-            x, y, z = W[j, 0] - p0, W[j, 1] - p1, W[j, 2] - p2
-            W[j, 0] = r00 * x + r01 * y + r02 * z + p0
-            W[j, 1] = r10 * x + r11 * y + r12 * z + p1
-            W[j, 2] = r20 * x + r21 * y + r22 * z + p2
+            x, y, z = W[a, j, 0] - p0, W[a, j, 1] - p1, W[a, j, 2] - p2
+            W[a, j, 0] = r00 * x + r01 * y + r02 * z + p0
+            W[a, j, 1] = r10 * x + r11 * y + r12 * z + p1
+            W[a, j, 2] = r20 * x + r21 * y + r22 * z + p2
         for i in range(2):
             for m in range(3):
                 x, y, z = nrm[i, m, 0], nrm[i, m, 1], nrm[i, m, 2]
                 nrm[i, m, 0] = r00 * x + r01 * y + r02 * z
                 nrm[i, m, 1] = r10 * x + r11 * y + r12 * z
                 nrm[i, m, 2] = r20 * x + r21 * y + r22 * z
-    low[0] = max(h5 - W[i_bust, 1], 0.0)
-    low[1] = drop_p
+    low[a, 0] = max(h5 - W[a, i_bust, 1], 0.0)
+    low[a, 1] = drop_p
 
 
 @njit(**_INL)
-def _legs(W, nrm, tgt, sub, stance, k, legs, seg, bounds, has_ph, unreach, tmp):
+def _legs(W, an, nrm, tgt, legq, stance, k, legs, seg, bounds, has_ph, unreach):
     """Legs rebuilt analytically: decode's reach rule and sphere/sphere/plane solver."""
     for i in range(4):
         R = legs[i, 0]
-        r0, r1, r2 = W[R, 0], W[R, 1], W[R, 2]
+        r0, r1, r2 = W[an, R, 0], W[an, R, 1], W[an, R, 2]
         l0, l1, l2 = tgt[i, 0] - r0, tgt[i, 1] - r1, tgt[i, 2] - r2
         limb = math.sqrt(l0 * l0 + l1 * l1 + l2 * l2)
-        a, b, reached = fit_triangle1(sub[i, 0] * k, sub[i, 1] * k, limb, bounds[i, 0] * k, bounds[i, 1] * k,
+        a, b, reached = fit_triangle1(legq[i, 3] * k, legq[i, 4] * k, limb, bounds[i, 0] * k, bounds[i, 1] * k,
                                       bounds[i, 2] * k, bounds[i, 3] * k)
         if reached:
             e0, e1, e2 = tgt[i, 0], tgt[i, 1], tgt[i, 2]
@@ -423,22 +452,21 @@ def _legs(W, nrm, tgt, sub, stance, k, legs, seg, bounds, has_ph, unreach, tmp):
             else:
                 u0, u1, u2 = 0.0, -1.0, 0.0
             e0, e1, e2 = r0 + u0 * (a + b), r1 + u1 * (a + b), r2 + u2 * (a + b)
-        unreach[i] = stance[i] and not reached
-        place1(tmp, r0, r1, r2, e0 - r0, e1 - r1, e2 - r2, nrm[i, 0, 0], nrm[i, 0, 1], nrm[i, 0, 2], a, b)
-        w0, w1, w2 = tmp[0], tmp[1], tmp[2]
-        place1(tmp, r0, r1, r2, w0 - r0, w1 - r1, w2 - r2, nrm[i, 1, 0], nrm[i, 1, 1], nrm[i, 1, 2],
-               seg[i, 0] * k, seg[i, 1] * k)
+        unreach[an, i] = stance[i] and not reached
+        w0, w1, w2 = _apex(r0, r1, r2, e0 - r0, e1 - r1, e2 - r2, nrm[i, 0, 0], nrm[i, 0, 1], nrm[i, 0, 2], a, b)
+        m0, m1, m2 = _apex(r0, r1, r2, w0 - r0, w1 - r1, w2 - r2, nrm[i, 1, 0], nrm[i, 1, 1], nrm[i, 1, 2],
+                           seg[i, 0] * k, seg[i, 1] * k)
         M = legs[i, 1]
-        W[M, 0], W[M, 1], W[M, 2] = tmp[0], tmp[1], tmp[2]
+        W[an, M, 0], W[an, M, 1], W[an, M, 2] = m0, m1, m2
         Wr = legs[i, 2]
-        W[Wr, 0], W[Wr, 1], W[Wr, 2] = w0, w1, w2
+        W[an, Wr, 0], W[an, Wr, 1], W[an, Wr, 2] = w0, w1, w2
         X = legs[i, 4]
-        W[X, 0], W[X, 1], W[X, 2] = e0, e1, e2
+        W[an, X, 0], W[an, X, 1], W[an, X, 2] = e0, e1, e2
         if has_ph[i]:
-            place1(tmp, w0, w1, w2, e0 - w0, e1 - w1, e2 - w2, nrm[i, 2, 0], nrm[i, 2, 1], nrm[i, 2, 2],
-                   seg[i, 2] * k, seg[i, 3] * k)
+            h0, h1, h2 = _apex(w0, w1, w2, e0 - w0, e1 - w1, e2 - w2, nrm[i, 2, 0], nrm[i, 2, 1], nrm[i, 2, 2],
+                               seg[i, 2] * k, seg[i, 3] * k)
             Ph = legs[i, 3]
-            W[Ph, 0], W[Ph, 1], W[Ph, 2] = tmp[0], tmp[1], tmp[2]
+            W[an, Ph, 0], W[an, Ph, 1], W[an, Ph, 2] = h0, h1, h2
 
 
 # --------------------------------------------------------------------------- clocks
@@ -461,6 +489,41 @@ def eval_keys1(times, vals, t):
 
 
 @njit(**_INL)
+def eval_keys_from(times, vals, a, t, cursor):
+    """:func:`eval_keys1` on row ``a`` from a remembered interval: ``(value, cursor)``, ``cursor`` the
+    number of keys at or before ``t`` (what :func:`eval_keys1`'s search finds).  The herd's
+    time moves by a frame, so the count moves by 0 or 1 key: walking from the last one reads
+    one or two cache lines of the animal's keys where the binary search reads ~log2 K, each a
+    cache miss on 10,000 animals' schedules."""
+    K = times.shape[1]
+    c = min(max(cursor, 0), K)
+    while c < K and times[a, c] <= t:
+        c += 1
+    while c > 0 and times[a, c - 1] > t:
+        c -= 1
+    i = min(max(c - 1, 0), K - 2)
+    t0, t1 = times[a, i], times[a, i + 1]
+    u = min(max((t - t0) / (t1 - t0 if t1 > t0 else 1.0), 0.0), 1.0)
+    v0 = vals[a, i]
+    return v0 + (vals[a, i + 1] - v0) * u, c
+
+
+@njit(**_INL)
+def _eval_keys4(times, vals, a, l, p, t):
+    """:func:`eval_keys1` on ``times[a, l, p], vals[a, l, p]`` (a layer's priority keys, a
+    few) indexed in place: a row view per animal costs two atomic reference counts."""
+    K = times.shape[3]
+    c = 0
+    while c < K and times[a, l, p, c] <= t:
+        c += 1
+    i = min(max(c - 1, 0), K - 2)
+    t0, t1 = times[a, l, p, i], times[a, l, p, i + 1]
+    u = min(max((t - t0) / (t1 - t0 if t1 > t0 else 1.0), 0.0), 1.0)
+    v0 = vals[a, l, p, i]
+    return v0 + (vals[a, l, p, i + 1] - v0) * u
+
+
+@njit(**_INL)
 def _smoothstep(u):
     u = min(max(u, 0.0), 1.0)
     return u * u * (3.0 - 2.0 * u)
@@ -470,23 +533,39 @@ def _smoothstep(u):
 def advance(dt, t, cmd_times, cmd_vals, natural, period, leg_length, rate_lo, rate_hi, hysteresis, acceleration,
             pair_index, p_t0, p_t1, p_r0, p_r1, p_mk, p_mf,
             in_tr, clip, pending, target_clip, pair, phase, speed, tau, rho, v0, v1, position, head_times,
-            head_vals, heading):
+            head_vals, heading, memo):
     """Steps 1-3 of a herd step for every animal, in place on the clock state: speed command,
     gait selection with hysteresis, steady clocks, running and starting transitions, the
-    heading (its keys at ``t``) and the root's path along it."""
+    heading (its keys at ``t``) and the root's path along it.
+
+    ``memo``: what depends only on inputs that rarely change, kept from the last frame
+    (``Herd._init_state``): the key cursors ``(A, 2)`` of the command and the heading, the
+    command the clip costs were computed for ``(A,)`` (NaN: none), the costs and selection
+    keys per clip ``(A, C)``, and the heading the ``sin, cos (A, 2)`` were computed for
+    ``(A,)``; the same values as recomputing them, so the step's output does not change."""
+    cursor, cost_cmd, cost_tab, key_tab, trig_head, trig = memo
     A, C = natural.shape
     for a in range(A):
-        cmd = eval_keys1(cmd_times[a], cmd_vals[a], t)
-        heading[a] = eval_keys1(head_times[a], head_vals[a], t)
+        cmd, cursor[a, 0] = eval_keys_from(cmd_times, cmd_vals, a, t, cursor[a, 0])
+        h, cursor[a, 1] = eval_keys_from(head_times, head_vals, a, t, cursor[a, 1])
+        heading[a] = h
+        if not (h == trig_head[a]):
+            trig[a, 0], trig[a, 1] = math.sin(h), math.cos(h)
+            trig_head[a] = h
+        if not (cmd == cost_cmd[a]):
+            # a speed command held over frames: the logs of the costs once per change
+            for q in range(C):
+                r = cmd / natural[a, q]
+                raw = abs(math.log(r)) if r > 0 else math.inf
+                ok = r >= rate_lo * (1 - 1e-9) and r <= rate_hi * (1 + 1e-9)
+                cost_tab[a, q] = raw if ok else math.inf
+                key_tab[a, q] = raw if ok else 1e300 + raw
+            cost_cmd[a] = cmd
         steady = not in_tr[a]
         c = clip[a]
         best, best_key, best_cost, cur = 0, math.inf, math.inf, math.inf
         for q in range(C):
-            r = cmd / natural[a, q]
-            raw = abs(math.log(r)) if r > 0 else math.inf
-            ok = r >= rate_lo * (1 - 1e-9) and r <= rate_hi * (1 + 1e-9)
-            cost = raw if ok else math.inf
-            key = cost if ok else 1e300 + raw
+            cost, key = cost_tab[a, q], key_tab[a, q]
             if q == 0 or key < best_key:
                 best, best_key, best_cost = q, key, cost
             if q == c:
@@ -509,7 +588,7 @@ def advance(dt, t, cmd_times, cmd_vals, natural, period, leg_length, rate_lo, ra
             p = pair[a]
             S = _ramp(p_r0[p], p_r1[p], tau[a])
             va, vb = natural[a, c], natural[a, target_clip[a]]
-            vplan = (va + (vb - va) * S) * _reach(p_mk[p], p_mf[p], tau[a])
+            vplan = (va + (vb - va) * S) * _reach(p_mk, p_mf, p, tau[a])
             rho[a] = speed[a] / vplan
             tau[a] += rho[a] * dt
             speed[a] = v0[a] + (v1[a] - v0[a]) * _ramp(p_r0[p], p_r1[p], tau[a])
@@ -529,8 +608,8 @@ def advance(dt, t, cmd_times, cmd_vals, natural, period, leg_length, rate_lo, ra
             nb = natural[a, b]
             v1[a] = min(max(cmd, nb * rate_lo), nb * rate_hi)
             pending[a] = -1
-        position[a, 0] += speed[a] * dt * math.sin(heading[a])
-        position[a, 1] += speed[a] * dt * math.cos(heading[a])
+        position[a, 0] += speed[a] * dt * trig[a, 0]
+        position[a, 1] += speed[a] * dt * trig[a, 1]
 
 
 @njit(**_INL)
@@ -541,13 +620,13 @@ def _ramp(r0, r1, tau):
 
 
 @njit(**_INL)
-def _reach(mk, mf, tau):
+def _reach(mk, mf, p, tau):
     """The plan's distance factor ``m(tau)`` (piecewise constant)."""
     c = 0
-    for i in range(mk.size):
-        if mk[i] <= tau:
+    for i in range(mk.shape[1]):
+        if mk[p, i] <= tau:
             c += 1
-    return mf[min(max(c - 1, 0), mf.size - 1)]
+    return mf[p, min(max(c - 1, 0), mf.shape[1] - 1)]
 
 
 @njit(**_INL)
@@ -564,20 +643,20 @@ def _bump_integral(u, w):
 
 
 @njit(**_INL)
-def warped_phase1(tau, knots, phases, w, rho, n, rate):
-    """:func:`mkmquad.animation.timewarp.warped_phase` at one plan time (``n`` knots)."""
-    if tau < knots[0] or n < 2:
-        return phases[0] + (tau - knots[0]) * rate
-    if tau > knots[n - 1]:
-        return phases[n - 1] + (tau - knots[n - 1]) * rate
+def warped_phase1(tau, knots, phases, w, rho, n, p, g, rate):
+    """:func:`mkmquad.animation.timewarp.warped_phase` at one plan time: plan ``p``'s map of gait ``g`` (``n`` knots; indexed in place, no row views)."""
+    if tau < knots[p, g, 0] or n < 2:
+        return phases[p, g, 0] + (tau - knots[p, g, 0]) * rate
+    if tau > knots[p, g, n - 1]:
+        return phases[p, g, n - 1] + (tau - knots[p, g, n - 1]) * rate
     s = 0
-    while s < n - 2 and knots[s + 1] <= tau:
+    while s < n - 2 and knots[p, g, s + 1] <= tau:
         s += 1
-    Lp = knots[s + 1] - knots[s]
-    u = min(max((tau - knots[s]) / Lp, 0.0), 1.0)
-    if w[s] > 0:
-        return phases[s] + rate * Lp * (u + (rho[s] - 1.0) * _bump_integral(u, w[s]))
-    return phases[s] + (phases[s + 1] - phases[s]) * u
+    Lp = knots[p, g, s + 1] - knots[p, g, s]
+    u = min(max((tau - knots[p, g, s]) / Lp, 0.0), 1.0)
+    if w[p, g, s] > 0:
+        return phases[p, g, s] + rate * Lp * (u + (rho[p, g, s] - 1.0) * _bump_integral(u, w[p, g, s]))
+    return phases[p, g, s] + (phases[p, g, s + 1] - phases[p, g, s]) * u
 
 
 @njit(**_INL)
@@ -620,8 +699,8 @@ def _leg_state(a, c, phase, in_tr, target_clip, pair, tau, on, duty, period, p_b
             else:
                 phb[i] = v
     w = _smoothstep((T - p_t0[p]) / (p_t1[p] - p_t0[p]))
-    body_a = warped_phase1(T, sync_k[p, 0], sync_p[p, 0], sync_w[p, 0], sync_r[p, 0], sync_n[p, 0], 1.0 / period[c])
-    body_b = warped_phase1(T, sync_k[p, 1], sync_p[p, 1], sync_w[p, 1], sync_r[p, 1], sync_n[p, 1], 1.0 / period[cb])
+    body_a = warped_phase1(T, sync_k, sync_p, sync_w, sync_r, sync_n[p, 0], p, 0, 1.0 / period[c])
+    body_b = warped_phase1(T, sync_k, sync_p, sync_w, sync_r, sync_n[p, 1], p, 1, 1.0 / period[cb])
     return w, body_a % 1.0, body_b % 1.0
 
 
@@ -638,12 +717,12 @@ def _phi(p1, p2, delta_p, log_eps):
 @njit(**_INL)
 def _weights(a, t, wts, prio, valid, order, col, loco_priority, l_parts, l_action, l_start, l_end, l_valid,
              l_ptimes, l_pvals, delta_p, log_eps):
-    """Φ weights ``wts (1 + L, P)`` of one animal (:func:`mkmquad.animation.blend.blend_weights`
+    """Φ weights ``wts[a] (1 + L, P)`` of one animal (:func:`mkmquad.animation.blend.blend_weights`
     per part: actions by decreasing priority, ties in order, folded until a negligible one)."""
-    M = wts.shape[0]
+    M = wts.shape[1]
     L = M - 1
-    wts[:, :] = 0.0
-    wts[0, :] = 1.0
+    wts[a, :, :] = 0.0
+    wts[a, 0, :] = 1.0
     for pi in range(l_parts.size):
         pt = l_parts[pi]
         prio[0] = loco_priority[a, pt]
@@ -651,7 +730,7 @@ def _weights(a, t, wts, prio, valid, order, col, loco_priority, l_parts, l_actio
         for l in range(L):
             act = l_action[a, l]
             active = act >= 0 and t >= l_start[a, l] and t < l_end[a, l]
-            prio[1 + l] = eval_keys1(l_ptimes[a, l, pi], l_pvals[a, l, pi], t)
+            prio[1 + l] = _eval_keys4(l_ptimes, l_pvals, a, l, pi, t)
             valid[1 + l] = l_valid[a, l, pt] and active
         # stable insertion sort by decreasing key (invalid ones last)
         for m in range(M):
@@ -676,7 +755,7 @@ def _weights(a, t, wts, prio, valid, order, col, loco_priority, l_parts, l_actio
             col[m] = w
             total += w
         for m in range(M):
-            wts[m, pt] = col[m] / total if total > 0 else 0.0
+            wts[a, m, pt] = col[m] / total if total > 0 else 0.0
 
 
 @njit(**_INL)
@@ -687,24 +766,24 @@ def _key(prio, valid, m):
 # --------------------------------------------------------------------------- one group
 
 @njit(**_INL)
-def _place_world(Wa, X, E, nrm, legq, legs, k, heading, px, pz, J):
-    """World placement: yaw by the heading, uniform scale ``k``, on the root's path; the
-    extremities' clip positions ``E (4, 3)`` and the legs' plane normals ``nrm (4, 3, 3)``."""
-    ch, sh = math.cos(heading), math.sin(heading)
+def _place_world(Wa, a, X, E, nrm, legq, legs, k, sh, ch, px, pz, J):
+    """World placement: yaw by the heading (its sine ``sh`` and cosine ``ch``), uniform scale
+    ``k``, on the root's path; the extremities' clip positions ``E (4, 3)`` and the legs'
+    plane normals ``nrm (4, 3, 3)``."""
     cc, ss = ch * k, sh * k
     kk = math.sqrt(cc * cc + ss * ss)
     for j in range(J):
         x, y, z = X[j, 0], X[j, 1], X[j, 2]
-        Wa[j, 0] = cc * x + ss * z + px
-        Wa[j, 1] = kk * y
-        Wa[j, 2] = cc * z - ss * x + pz
+        Wa[a, j, 0] = cc * x + ss * z + px
+        Wa[a, j, 1] = kk * y
+        Wa[a, j, 2] = cc * z - ss * x + pz
     kn = math.sqrt(ch * ch + sh * sh)
     for i in range(4):
         R = legs[i, 0]
         x, y, z = legq[i, 0], legq[i, 1], legq[i, 2]
-        E[i, 0] = Wa[R, 0] + (cc * x + ss * z)
-        E[i, 1] = Wa[R, 1] + kk * y
-        E[i, 2] = Wa[R, 2] + (cc * z - ss * x)
+        E[i, 0] = Wa[a, R, 0] + (cc * x + ss * z)
+        E[i, 1] = Wa[a, R, 1] + kk * y
+        E[i, 2] = Wa[a, R, 2] + (cc * z - ss * x)
         for m in range(3):
             x, y, z = legq[i, 5 + 3 * m], legq[i, 6 + 3 * m], legq[i, 7 + 3 * m]
             nrm[i, m, 0] = ch * x + sh * z
@@ -713,28 +792,31 @@ def _place_world(Wa, X, E, nrm, legq, legs, k, heading, px, pz, J):
 
 
 @njit(**_INL)
-def _posture(X, XB, B, legq, qb, rows, ws, tb, clip, cb, body_a, body_b, wtr, pha, phb, wts, lay):
-    """Local posture of one animal: the body sampled at its clip phase (A -> B blended in bone
-    space in a transition), each leg's table row at its own phase, then the layers."""
-    pos, bl, legtab, count, base, frames, parents, joints, part, closure = tb
-    l_action, l_start, act_fps, n_loco, t = lay
-    ra, wa = _row(count, base, clip, body_a * frames[clip])
+def _posture(X, XB, B, legq, qb, rows, ws, pos, bl, legtab, count, base, frames, parents, joints, part, closure,
+             sample, pha, phb, wts, a, l_action, l_start, act_fps, n_loco, t):
+    """Local posture of animal ``a``: the body sampled at its clip phase (A -> B blended in
+    bone space in a transition), each leg's table row at its own phase, then the layers.
+    (Arrays are passed whole and indexed by ``a``: a per-animal row view costs two atomic
+    reference counts, a fifth of a step at 10,000 animals.)  ``sample``: ``(clip, target clip
+    or -1, body phase in A, in B, transition weight)``."""
+    clip, cb, body_a, body_b, wtr = sample
+    ra, wa = _row(count[clip], base[clip], body_a * frames[clip])
     _sample_body(X, pos, ra, wa, joints.size)
     _sample_legs(legq, legtab, count, base, clip, frames, pha)
     if cb >= 0:
-        rb, wb = _row(count, base, cb, body_b * frames[cb])
+        rb, wb = _row(count[cb], base[cb], body_b * frames[cb])
         _blend_transition(X, XB, B, pos, bl, parents, joints, ra, wa, rb, wb, wtr)
         _sample_legs(qb, legtab, count, base, cb, frames, phb)
         for i in range(4):
             for m in range(legq.shape[1]):
                 legq[i, m] += (qb[i, m] - legq[i, m]) * wtr
-    nl = l_action.size
+    nl = l_action.shape[1]
     if nl:
         for l in range(nl):
-            act = l_action[l]
+            act = l_action[a, l]
             if act >= 0:
-                rows[l], ws[l] = _row(count, base, n_loco + act, max(t - l_start[l], 0.0) * act_fps[act])
-        _blend_layers(X, B, pos, bl, legtab, legq, parents, joints, part, closure, wts, rows, ws, nl)
+                rows[l], ws[l] = _row(count[n_loco + act], base[n_loco + act], max(t - l_start[a, l], 0.0) * act_fps[act])
+        _blend_layers(X, B, pos, bl, legtab, legq, parents, joints, part, closure, wts, a, rows, ws, nl)
 
 
 @njit(**_JIT)
@@ -753,7 +835,7 @@ def pose_group(tb, sk, clock, plans, layers, place, terrain, out):
     * ``clock``: ``clip, phase, in_tr, target_clip, pair, tau`` and the clips' ``on, duty, period``;
     * ``plans``: ``p_bounds, p_stance, p_t0, p_t1`` and the synchronized body phase maps;
     * ``layers``: priorities, windows, keys, ``delta_p, log_eps, act_fps, n_loco, t``;
-    * ``place``: ``scale, heading, position``;
+    * ``place``: ``scale``, the heading's ``sin, cos (n, 2)`` (``advance``'s), ``position``;
     * ``terrain``: the ground, ``started`` and the footprint state (updated in place);
     * ``out``: ``W (n, J, 3)``, ``target (n, 4, 3)``, ``lowering (n, 2)``, ``unreachable (n, 4)``,
       ``weights (n, 1 + L, P)``, ``body_phase (n, 2)``.
@@ -763,14 +845,15 @@ def pose_group(tb, sk, clock, plans, layers, place, terrain, out):
     clip, phase, in_tr, target_clip, pair, tau, on, duty, period = clock
     p_bounds, p_stance, p_t0, p_t1, sync_k, sync_p, sync_w, sync_r, sync_n = plans
     loco_priority, l_parts, l_action, l_start, l_end, l_valid, l_ptimes, l_pvals, delta_p, log_eps, act_fps, n_loco, t = layers
-    scale, heading, position = place
+    scale, trig, position = place
     gkind, gpar, grid, started, contact, footprint, lift_xz, lift_y, clearance = terrain
     W, target, lowering, unreachable, weights, body_phase = out
     n, J, M = clip.size, joints.size, l_action.shape[1] + 1
+    gp = (gpar[0], gpar[1], gpar[2], gpar[3], gpar[4])
     X, XB, B = np.empty((J, 3)), np.empty((J, 3)), np.empty((J, 3))
     legq, qb = np.empty((4, legtab.shape[2])), np.empty((4, legtab.shape[2]))
     E, nrm, tgt = np.empty((4, 3)), np.empty((4, 3, 3)), np.empty((4, 3))
-    S, F, reach, tmp = np.empty((2, 3)), np.empty((2, 3)), np.empty(2), np.empty(3)
+    S, F, reach = np.empty((2, 3)), np.empty((2, 3)), np.empty(2)
     rows, ws = np.zeros(M, dtype=np.int64), np.zeros(M)
     pha, phb, st, u = np.empty(4), np.empty(4), np.empty(4, dtype=np.bool_), np.empty(4)
     prio, valid, order, col = np.empty(M), np.empty(M, dtype=np.bool_), np.empty(M, dtype=np.int64), np.empty(M)
@@ -779,14 +862,16 @@ def pose_group(tb, sk, clock, plans, layers, place, terrain, out):
         wtr, body_a, body_b = _leg_state(a, c, phase, in_tr, target_clip, pair, tau, on, duty, period, p_bounds,
                                          p_stance, p_t0, p_t1, sync_k, sync_p, sync_w, sync_r, sync_n, pha, phb, st, u)
         body_phase[a, 0], body_phase[a, 1] = body_a, (body_b if in_tr[a] else math.nan)
-        _weights(a, t, weights[a], prio, valid, order, col, loco_priority, l_parts, l_action, l_start, l_end,
+        _weights(a, t, weights, prio, valid, order, col, loco_priority, l_parts, l_action, l_start, l_end,
                  l_valid, l_ptimes, l_pvals, delta_p, log_eps)
-        _posture(X, XB, B, legq, qb, rows, ws, tb, c, target_clip[a] if in_tr[a] else -1, body_a, body_b,
-                 wtr, pha, phb, weights[a], (l_action[a], l_start[a], act_fps, n_loco, t))
+        cb = target_clip[a] if in_tr[a] else -1
+        _posture(X, XB, B, legq, qb, rows, ws, pos, bl, legtab, count, base, frames, parents, joints, part, closure,
+                 (c, cb, body_a, body_b, wtr), pha, phb, weights, a, l_action, l_start, act_fps, n_loco, t)
         k = scale[a]
-        _place_world(W[a], X, E, nrm, legq, legs, k, heading[a], position[a, 0], position[a, 1], J)
-        _feet(tgt, E, st, u, started, contact[a], footprint[a], clearance[a], lift_xz[a], lift_y[a],
-              gkind, gpar, grid)
-        _girdles(W[a], J, nrm, tgt, E, st, k, legs, totals, i_pelvis, i_bust, front, lowering[a], S, F, reach)
-        _legs(W[a], nrm, tgt, legq[:, 3:5], st, k, legs, seg, bounds, has_ph, unreachable[a], tmp)
-        target[a] = tgt
+        _place_world(W, a, X, E, nrm, legq, legs, k, trig[a, 0], trig[a, 1], position[a, 0], position[a, 1], J)
+        _feet(tgt, E, st, u, started, a, contact, footprint, clearance, lift_xz, lift_y, gkind, gp, grid)
+        _girdles(W, a, J, nrm, tgt, E, st, k, legs, totals, i_pelvis, i_bust, front, lowering, S, F, reach)
+        _legs(W, a, nrm, tgt, legq, st, k, legs, seg, bounds, has_ph, unreachable)
+        for i in range(4):
+            for d in range(3):
+                target[a, i, d] = tgt[i, d]
