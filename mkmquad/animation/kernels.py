@@ -24,6 +24,8 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
 #: helpers are inlined into the two entry points (numba IR inlining): a call per helper per
@@ -35,6 +37,30 @@ _INL = dict(_JIT, inline="always")
 FLAT, SLOPE, STEPS, HEIGHTMAP = 0, 1, 2, 3
 #: ``JOINT_PARTS.index("LF")``: parts before it are the body's, from it the legs'
 FIRST_LEG_PART = 5
+
+
+@intrinsic
+def _borrow(typingctx, arr):
+    """``arr`` without its reference count (a null meminfo): for arrays the caller keeps alive
+    for the whole call (``pose_group``'s arguments and the scratch it keeps, see ``_keep``).
+    Numba increfs and decrefs an array at every inlined helper taking it, atomically; with a
+    null meminfo those are a test and a return (they were about a fifth of a step)."""
+    def codegen(context, builder, signature, args):
+        src = context.make_array(arr)(context, builder, value=args[0])
+        dst = context.make_array(arr)(context, builder)
+        for name in ("nitems", "itemsize", "data", "shape", "strides"):
+            setattr(dst, name, getattr(src, name))
+        dst.meminfo = cgutils.get_null_value(dst.meminfo.type)
+        dst.parent = cgutils.get_null_value(dst.parent.type)
+        return dst._getvalue()
+    return arr(arr), codegen
+
+
+@njit(cache=True, nogil=True)
+def _keep(arrays):
+    """Nothing: a call numba cannot drop, so the arrays behind ``_borrow``ed scratch live until
+    it (numba frees a variable after its last use)."""
+    return None
 
 
 def ground_params(ground):
@@ -544,6 +570,18 @@ def advance(dt, t, cmd_times, cmd_vals, natural, period, leg_length, rate_lo, ra
     keys per clip ``(A, C)``, and the heading the ``sin, cos (A, 2)`` were computed for
     ``(A,)``; the same values as recomputing them, so the step's output does not change."""
     cursor, cost_cmd, cost_tab, key_tab, trig_head, trig = memo
+    # borrowed (see pose_group): no atomic reference counts in the loop
+    cmd_times, cmd_vals, natural, period, leg_length = _borrow(cmd_times), _borrow(cmd_vals), _borrow(natural), \
+        _borrow(period), _borrow(leg_length)
+    pair_index, p_t0, p_t1, p_r0, p_r1, p_mk, p_mf = _borrow(pair_index), _borrow(p_t0), _borrow(p_t1), \
+        _borrow(p_r0), _borrow(p_r1), _borrow(p_mk), _borrow(p_mf)
+    in_tr, clip, pending, target_clip, pair, phase = _borrow(in_tr), _borrow(clip), _borrow(pending), \
+        _borrow(target_clip), _borrow(pair), _borrow(phase)
+    speed, tau, rho, v0, v1, position = _borrow(speed), _borrow(tau), _borrow(rho), _borrow(v0), _borrow(v1), \
+        _borrow(position)
+    head_times, head_vals, heading = _borrow(head_times), _borrow(head_vals), _borrow(heading)
+    cursor, cost_cmd, cost_tab, key_tab = _borrow(cursor), _borrow(cost_cmd), _borrow(cost_tab), _borrow(key_tab)
+    trig_head, trig = _borrow(trig_head), _borrow(trig)
     A, C = natural.shape
     for a in range(A):
         cmd, cursor[a, 0] = eval_keys_from(cmd_times, cmd_vals, a, t, cursor[a, 0])
@@ -850,13 +888,38 @@ def pose_group(tb, sk, clock, plans, layers, place, terrain, out):
     W, target, lowering, unreachable, weights, body_phase = out
     n, J, M = clip.size, joints.size, l_action.shape[1] + 1
     gp = (gpar[0], gpar[1], gpar[2], gpar[3], gpar[4])
-    X, XB, B = np.empty((J, 3)), np.empty((J, 3)), np.empty((J, 3))
-    legq, qb = np.empty((4, legtab.shape[2])), np.empty((4, legtab.shape[2]))
-    E, nrm, tgt = np.empty((4, 3)), np.empty((4, 3, 3)), np.empty((4, 3))
-    S, F, reach = np.empty((2, 3)), np.empty((2, 3)), np.empty(2)
-    rows, ws = np.zeros(M, dtype=np.int64), np.zeros(M)
-    pha, phb, st, u = np.empty(4), np.empty(4), np.empty(4, dtype=np.bool_), np.empty(4)
-    prio, valid, order, col = np.empty(M), np.empty(M, dtype=np.bool_), np.empty(M, dtype=np.int64), np.empty(M)
+    # every array borrowed (no reference counting inside the loop): the arguments live in
+    # the caller, the scratch until _keep below
+    pos, bl, legtab, count, base, frames = _borrow(pos), _borrow(bl), _borrow(legtab), _borrow(count), \
+        _borrow(base), _borrow(frames)
+    parents, joints, part, closure = _borrow(parents), _borrow(joints), _borrow(part), _borrow(closure)
+    legs, seg, bounds, totals, has_ph, front = _borrow(legs), _borrow(seg), _borrow(bounds), _borrow(totals), \
+        _borrow(has_ph), _borrow(front)
+    clip, phase, in_tr, target_clip, pair, tau = _borrow(clip), _borrow(phase), _borrow(in_tr), \
+        _borrow(target_clip), _borrow(pair), _borrow(tau)
+    on, duty, period = _borrow(on), _borrow(duty), _borrow(period)
+    p_bounds, p_stance, p_t0, p_t1 = _borrow(p_bounds), _borrow(p_stance), _borrow(p_t0), _borrow(p_t1)
+    sync_k, sync_p, sync_w, sync_r, sync_n = _borrow(sync_k), _borrow(sync_p), _borrow(sync_w), _borrow(sync_r), \
+        _borrow(sync_n)
+    loco_priority, l_parts, l_action, l_start, l_end = _borrow(loco_priority), _borrow(l_parts), \
+        _borrow(l_action), _borrow(l_start), _borrow(l_end)
+    l_valid, l_ptimes, l_pvals, act_fps = _borrow(l_valid), _borrow(l_ptimes), _borrow(l_pvals), _borrow(act_fps)
+    scale, trig, position = _borrow(scale), _borrow(trig), _borrow(position)
+    grid, contact, footprint, lift_xz = _borrow(grid), _borrow(contact), _borrow(footprint), _borrow(lift_xz)
+    lift_y, clearance = _borrow(lift_y), _borrow(clearance)
+    W, target, lowering, unreachable = _borrow(W), _borrow(target), _borrow(lowering), _borrow(unreachable)
+    weights, body_phase = _borrow(weights), _borrow(body_phase)
+    X0, XB0, B0 = np.empty((J, 3)), np.empty((J, 3)), np.empty((J, 3))
+    legq0, qb0 = np.empty((4, legtab.shape[2])), np.empty((4, legtab.shape[2]))
+    E0, nrm0, tgt0 = np.empty((4, 3)), np.empty((4, 3, 3)), np.empty((4, 3))
+    S0, F0, reach0 = np.empty((2, 3)), np.empty((2, 3)), np.empty(2)
+    rows0, ws0 = np.zeros(M, dtype=np.int64), np.zeros(M)
+    pha0, phb0, st0, u0 = np.empty(4), np.empty(4), np.empty(4, dtype=np.bool_), np.empty(4)
+    prio0, valid0, order0, col0 = np.empty(M), np.empty(M, dtype=np.bool_), np.empty(M, dtype=np.int64), np.empty(M)
+    X, XB, B, legq, qb = _borrow(X0), _borrow(XB0), _borrow(B0), _borrow(legq0), _borrow(qb0)
+    E, nrm, tgt, S, F, reach = _borrow(E0), _borrow(nrm0), _borrow(tgt0), _borrow(S0), _borrow(F0), _borrow(reach0)
+    rows, ws, pha, phb, st, u = _borrow(rows0), _borrow(ws0), _borrow(pha0), _borrow(phb0), _borrow(st0), _borrow(u0)
+    prio, valid, order, col = _borrow(prio0), _borrow(valid0), _borrow(order0), _borrow(col0)
     for a in range(n):
         c = clip[a]
         wtr, body_a, body_b = _leg_state(a, c, phase, in_tr, target_clip, pair, tau, on, duty, period, p_bounds,
@@ -875,3 +938,5 @@ def pose_group(tb, sk, clock, plans, layers, place, terrain, out):
         for i in range(4):
             for d in range(3):
                 target[a, i, d] = tgt[i, d]
+    _keep((X0, XB0, B0, legq0, qb0, E0, nrm0, tgt0, S0, F0, reach0))
+    _keep((rows0, ws0, pha0, phb0, st0, u0, prio0, valid0, order0, col0))
