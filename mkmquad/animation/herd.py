@@ -241,6 +241,10 @@ class Herd:
         Cycle phase the body was sampled at in the current clip and (in a transition) the
         target clip, NaN outside transitions.
     time : float
+    key_cursor, cost_cmd, cost_tab, cost_key, trig_heading, heading_trig : ndarray
+        What :func:`~mkmquad.animation.kernels.advance` keeps between frames: the speed and
+        heading key cursors ``(A, 2)``, the clips' costs and selection keys ``(A, C)`` for
+        the command ``cost_cmd (A,)``, the heading's ``sin, cos (A, 2)`` for ``trig_heading (A,)``.
     """
 
     def __init__(self, lib: MotionLibrary, specs, ground=None, *, delta_p: float = 1.0, eps: float = 0.01):

@@ -56,6 +56,38 @@ def _borrow(typingctx, arr):
     return arr(arr), codegen
 
 
+@intrinsic
+def _borrow_all(typingctx, tup):
+    """:func:`_borrow` on every array of a tuple (other items unchanged)."""
+    from numba.core import types
+
+    def codegen(context, builder, signature, args):
+        out = []
+        for i, ty in enumerate(tup.types):
+            v = builder.extract_value(args[0], i)
+            if isinstance(ty, types.Array):
+                src = context.make_array(ty)(context, builder, value=v)
+                dst = context.make_array(ty)(context, builder)
+                for name in ("nitems", "itemsize", "data", "shape", "strides"):
+                    setattr(dst, name, getattr(src, name))
+                dst.meminfo = cgutils.get_null_value(dst.meminfo.type)
+                dst.parent = cgutils.get_null_value(dst.parent.type)
+                v = dst._getvalue()
+            out.append(v)
+        return context.make_tuple(builder, tup, out)
+    return tup(tup), codegen
+
+
+@njit(**_INL)
+def _scratch(J, K, M):
+    """``pose_group``'s per-animal scratch arrays (two tuples)."""
+    return ((np.empty((J, 3)), np.empty((J, 3)), np.empty((J, 3)), np.empty((4, K)), np.empty((4, K)),
+             np.empty((4, 3)), np.empty((4, 3, 3)), np.empty((4, 3)), np.empty((2, 3)), np.empty((2, 3)),
+             np.empty(2)),
+            (np.zeros(M, dtype=np.int64), np.zeros(M), np.empty(4), np.empty(4), np.empty(4, dtype=np.bool_),
+             np.empty(4), np.empty(M), np.empty(M, dtype=np.bool_), np.empty(M, dtype=np.int64), np.empty(M)))
+
+
 @njit(cache=True, nogil=True)
 def _keep(arrays):
     """Nothing: a call numba cannot drop, so the arrays behind ``_borrow``ed scratch live until
@@ -571,17 +603,12 @@ def advance(dt, t, cmd_times, cmd_vals, natural, period, leg_length, rate_lo, ra
     ``(A,)``; the same values as recomputing them, so the step's output does not change."""
     cursor, cost_cmd, cost_tab, key_tab, trig_head, trig = memo
     # borrowed (see pose_group): no atomic reference counts in the loop
-    cmd_times, cmd_vals, natural, period, leg_length = _borrow(cmd_times), _borrow(cmd_vals), _borrow(natural), \
-        _borrow(period), _borrow(leg_length)
-    pair_index, p_t0, p_t1, p_r0, p_r1, p_mk, p_mf = _borrow(pair_index), _borrow(p_t0), _borrow(p_t1), \
-        _borrow(p_r0), _borrow(p_r1), _borrow(p_mk), _borrow(p_mf)
-    in_tr, clip, pending, target_clip, pair, phase = _borrow(in_tr), _borrow(clip), _borrow(pending), \
-        _borrow(target_clip), _borrow(pair), _borrow(phase)
-    speed, tau, rho, v0, v1, position = _borrow(speed), _borrow(tau), _borrow(rho), _borrow(v0), _borrow(v1), \
-        _borrow(position)
-    head_times, head_vals, heading = _borrow(head_times), _borrow(head_vals), _borrow(heading)
-    cursor, cost_cmd, cost_tab, key_tab = _borrow(cursor), _borrow(cost_cmd), _borrow(cost_tab), _borrow(key_tab)
-    trig_head, trig = _borrow(trig_head), _borrow(trig)
+    cmd_times, cmd_vals, natural, period, leg_length, pair_index, p_t0, p_t1, p_r0, p_r1, p_mk, p_mf = _borrow_all(
+        (cmd_times, cmd_vals, natural, period, leg_length, pair_index, p_t0, p_t1, p_r0, p_r1, p_mk, p_mf))
+    in_tr, clip, pending, target_clip, pair, phase, speed, tau, rho, v0, v1, position = _borrow_all(
+        (in_tr, clip, pending, target_clip, pair, phase, speed, tau, rho, v0, v1, position))
+    head_times, head_vals, heading, cursor, cost_cmd, cost_tab, key_tab, trig_head, trig = _borrow_all(
+        (head_times, head_vals, heading, cursor, cost_cmd, cost_tab, key_tab, trig_head, trig))
     A, C = natural.shape
     for a in range(A):
         cmd, cursor[a, 0] = eval_keys_from(cmd_times, cmd_vals, a, t, cursor[a, 0])
@@ -590,24 +617,9 @@ def advance(dt, t, cmd_times, cmd_vals, natural, period, leg_length, rate_lo, ra
         if not (h == trig_head[a]):
             trig[a, 0], trig[a, 1] = math.sin(h), math.cos(h)
             trig_head[a] = h
-        if not (cmd == cost_cmd[a]):
-            # a speed command held over frames: the logs of the costs once per change
-            for q in range(C):
-                r = cmd / natural[a, q]
-                raw = abs(math.log(r)) if r > 0 else math.inf
-                ok = r >= rate_lo * (1 - 1e-9) and r <= rate_hi * (1 + 1e-9)
-                cost_tab[a, q] = raw if ok else math.inf
-                key_tab[a, q] = raw if ok else 1e300 + raw
-            cost_cmd[a] = cmd
         steady = not in_tr[a]
         c = clip[a]
-        best, best_key, best_cost, cur = 0, math.inf, math.inf, math.inf
-        for q in range(C):
-            cost, key = cost_tab[a, q], key_tab[a, q]
-            if q == 0 or key < best_key:
-                best, best_key, best_cost = q, key, cost
-            if q == c:
-                cur = cost
+        best, best_cost, cur = _select(a, c, cmd, natural, rate_lo, rate_hi, cost_cmd, cost_tab, key_tab)
         if steady:
             if best != c and (best_cost < cur - hysteresis or not math.isfinite(cur)):
                 pending[a] = best
@@ -648,6 +660,31 @@ def advance(dt, t, cmd_times, cmd_vals, natural, period, leg_length, rate_lo, ra
             pending[a] = -1
         position[a, 0] += speed[a] * dt * trig[a, 0]
         position[a, 1] += speed[a] * dt * trig[a, 1]
+
+
+@njit(**_INL)
+def _select(a, c, cmd, natural, rate_lo, rate_hi, cost_cmd, cost_tab, key_tab):
+    """Gait selection of animal ``a`` (current clip ``c``) for the command ``cmd``: ``(best
+    clip, its cost, the current clip's cost)``; cost ``|log(cmd / natural)|``, inf where the
+    clip cannot cover ``cmd``.  The costs are kept per animal and recomputed when ``cmd``
+    changes (a held command costs no logarithm)."""
+    C = natural.shape[1]
+    if not (cmd == cost_cmd[a]):
+        for q in range(C):
+            r = cmd / natural[a, q]
+            raw = abs(math.log(r)) if r > 0 else math.inf
+            ok = r >= rate_lo * (1 - 1e-9) and r <= rate_hi * (1 + 1e-9)
+            cost_tab[a, q] = raw if ok else math.inf
+            key_tab[a, q] = raw if ok else 1e300 + raw
+        cost_cmd[a] = cmd
+    best, best_key, best_cost, cur = 0, math.inf, math.inf, math.inf
+    for q in range(C):
+        cost, key = cost_tab[a, q], key_tab[a, q]
+        if q == 0 or key < best_key:
+            best, best_key, best_cost = q, key, cost
+        if q == c:
+            cur = cost
+    return best, best_cost, cur
 
 
 @njit(**_INL)
@@ -878,48 +915,22 @@ def pose_group(tb, sk, clock, plans, layers, place, terrain, out):
     * ``out``: ``W (n, J, 3)``, ``target (n, 4, 3)``, ``lowering (n, 2)``, ``unreachable (n, 4)``,
       ``weights (n, 1 + L, P)``, ``body_phase (n, 2)``.
     """
-    pos, bl, legtab, count, base, frames, parents, joints, part, closure = tb
-    legs, seg, bounds, totals, has_ph, i_pelvis, i_bust, front = sk
-    clip, phase, in_tr, target_clip, pair, tau, on, duty, period = clock
-    p_bounds, p_stance, p_t0, p_t1, sync_k, sync_p, sync_w, sync_r, sync_n = plans
-    loco_priority, l_parts, l_action, l_start, l_end, l_valid, l_ptimes, l_pvals, delta_p, log_eps, act_fps, n_loco, t = layers
-    scale, trig, position = place
-    gkind, gpar, grid, started, contact, footprint, lift_xz, lift_y, clearance = terrain
-    W, target, lowering, unreachable, weights, body_phase = out
-    n, J, M = clip.size, joints.size, l_action.shape[1] + 1
-    gp = (gpar[0], gpar[1], gpar[2], gpar[3], gpar[4])
     # every array borrowed (no reference counting inside the loop): the arguments live in
     # the caller, the scratch until _keep below
-    pos, bl, legtab, count, base, frames = _borrow(pos), _borrow(bl), _borrow(legtab), _borrow(count), \
-        _borrow(base), _borrow(frames)
-    parents, joints, part, closure = _borrow(parents), _borrow(joints), _borrow(part), _borrow(closure)
-    legs, seg, bounds, totals, has_ph, front = _borrow(legs), _borrow(seg), _borrow(bounds), _borrow(totals), \
-        _borrow(has_ph), _borrow(front)
-    clip, phase, in_tr, target_clip, pair, tau = _borrow(clip), _borrow(phase), _borrow(in_tr), \
-        _borrow(target_clip), _borrow(pair), _borrow(tau)
-    on, duty, period = _borrow(on), _borrow(duty), _borrow(period)
-    p_bounds, p_stance, p_t0, p_t1 = _borrow(p_bounds), _borrow(p_stance), _borrow(p_t0), _borrow(p_t1)
-    sync_k, sync_p, sync_w, sync_r, sync_n = _borrow(sync_k), _borrow(sync_p), _borrow(sync_w), _borrow(sync_r), \
-        _borrow(sync_n)
-    loco_priority, l_parts, l_action, l_start, l_end = _borrow(loco_priority), _borrow(l_parts), \
-        _borrow(l_action), _borrow(l_start), _borrow(l_end)
-    l_valid, l_ptimes, l_pvals, act_fps = _borrow(l_valid), _borrow(l_ptimes), _borrow(l_pvals), _borrow(act_fps)
-    scale, trig, position = _borrow(scale), _borrow(trig), _borrow(position)
-    grid, contact, footprint, lift_xz = _borrow(grid), _borrow(contact), _borrow(footprint), _borrow(lift_xz)
-    lift_y, clearance = _borrow(lift_y), _borrow(clearance)
-    W, target, lowering, unreachable = _borrow(W), _borrow(target), _borrow(lowering), _borrow(unreachable)
-    weights, body_phase = _borrow(weights), _borrow(body_phase)
-    X0, XB0, B0 = np.empty((J, 3)), np.empty((J, 3)), np.empty((J, 3))
-    legq0, qb0 = np.empty((4, legtab.shape[2])), np.empty((4, legtab.shape[2]))
-    E0, nrm0, tgt0 = np.empty((4, 3)), np.empty((4, 3, 3)), np.empty((4, 3))
-    S0, F0, reach0 = np.empty((2, 3)), np.empty((2, 3)), np.empty(2)
-    rows0, ws0 = np.zeros(M, dtype=np.int64), np.zeros(M)
-    pha0, phb0, st0, u0 = np.empty(4), np.empty(4), np.empty(4, dtype=np.bool_), np.empty(4)
-    prio0, valid0, order0, col0 = np.empty(M), np.empty(M, dtype=np.bool_), np.empty(M, dtype=np.int64), np.empty(M)
-    X, XB, B, legq, qb = _borrow(X0), _borrow(XB0), _borrow(B0), _borrow(legq0), _borrow(qb0)
-    E, nrm, tgt, S, F, reach = _borrow(E0), _borrow(nrm0), _borrow(tgt0), _borrow(S0), _borrow(F0), _borrow(reach0)
-    rows, ws, pha, phb, st, u = _borrow(rows0), _borrow(ws0), _borrow(pha0), _borrow(phb0), _borrow(st0), _borrow(u0)
-    prio, valid, order, col = _borrow(prio0), _borrow(valid0), _borrow(order0), _borrow(col0)
+    pos, bl, legtab, count, base, frames, parents, joints, part, closure = _borrow_all(tb)
+    legs, seg, bounds, totals, has_ph, i_pelvis, i_bust, front = _borrow_all(sk)
+    clip, phase, in_tr, target_clip, pair, tau, on, duty, period = _borrow_all(clock)
+    p_bounds, p_stance, p_t0, p_t1, sync_k, sync_p, sync_w, sync_r, sync_n = _borrow_all(plans)
+    loco_priority, l_parts, l_action, l_start, l_end, l_valid, l_ptimes, l_pvals, delta_p, log_eps, act_fps, n_loco, \
+        t = _borrow_all(layers)
+    scale, trig, position = _borrow_all(place)
+    gkind, gpar, grid, started, contact, footprint, lift_xz, lift_y, clearance = _borrow_all(terrain)
+    W, target, lowering, unreachable, weights, body_phase = _borrow_all(out)
+    n, J, M = clip.size, joints.size, l_action.shape[1] + 1
+    gp = (gpar[0], gpar[1], gpar[2], gpar[3], gpar[4])
+    own1, own2 = _scratch(J, legtab.shape[2], M)
+    X, XB, B, legq, qb, E, nrm, tgt, S, F, reach = _borrow_all(own1)
+    rows, ws, pha, phb, st, u, prio, valid, order, col = _borrow_all(own2)
     for a in range(n):
         c = clip[a]
         wtr, body_a, body_b = _leg_state(a, c, phase, in_tr, target_clip, pair, tau, on, duty, period, p_bounds,
@@ -938,5 +949,5 @@ def pose_group(tb, sk, clock, plans, layers, place, terrain, out):
         for i in range(4):
             for d in range(3):
                 target[a, i, d] = tgt[i, d]
-    _keep((X0, XB0, B0, legq0, qb0, E0, nrm0, tgt0, S0, F0, reach0))
-    _keep((rows0, ws0, pha0, phb0, st0, u0, prio0, valid0, order0, col0))
+    _keep(own1)
+    _keep(own2)
