@@ -13,7 +13,7 @@ order of operations where that matters (the leg solver is
 written for one leg; ``tests/runtime/test_kernels.py`` checks them against those on random
 legs).  Everything is float64 (the clip tables are stored float32 and widened on read).
 ``cache=True`` keeps the compiled code next to this module: the first run on a machine
-compiles (a few seconds), later ones load it.
+compiles (about a minute, the helpers being inlined), later ones load it.
 
 Only the runtime imports this module (it imports numba): other commands start without it.
 """
@@ -39,41 +39,31 @@ FLAT, SLOPE, STEPS, HEIGHTMAP = 0, 1, 2, 3
 FIRST_LEG_PART = 5
 
 
-@intrinsic
-def _borrow(typingctx, arr):
-    """``arr`` without its reference count (a null meminfo): for arrays the caller keeps alive
-    for the whole call (``pose_group``'s arguments and the scratch it keeps, see ``_keep``).
-    Numba increfs and decrefs an array at every inlined helper taking it, atomically; with a
-    null meminfo those are a test and a return (they were about a fifth of a step)."""
-    def codegen(context, builder, signature, args):
-        src = context.make_array(arr)(context, builder, value=args[0])
-        dst = context.make_array(arr)(context, builder)
-        for name in ("nitems", "itemsize", "data", "shape", "strides"):
-            setattr(dst, name, getattr(src, name))
-        dst.meminfo = cgutils.get_null_value(dst.meminfo.type)
-        dst.parent = cgutils.get_null_value(dst.parent.type)
-        return dst._getvalue()
-    return arr(arr), codegen
+def _borrowed(context, builder, ty, value):
+    """The array ``value`` of type ``ty`` without its reference count (a null meminfo)."""
+    src = context.make_array(ty)(context, builder, value=value)
+    dst = context.make_array(ty)(context, builder)
+    for name in ("nitems", "itemsize", "data", "shape", "strides"):
+        setattr(dst, name, getattr(src, name))
+    dst.meminfo = cgutils.get_null_value(dst.meminfo.type)
+    dst.parent = cgutils.get_null_value(dst.parent.type)
+    return dst._getvalue()
 
 
 @intrinsic
 def _borrow_all(typingctx, tup):
-    """:func:`_borrow` on every array of a tuple (other items unchanged)."""
+    """The tuple ``tup`` with every array in it borrowed (a null meminfo; other items
+    unchanged): for arrays the caller keeps alive for the whole call (``pose_group``'s and
+    ``advance``'s arguments, and the scratch ``_keep`` keeps).  Numba increfs and decrefs an
+    array at every inlined helper taking it, atomically; with a null meminfo those are a
+    test and a return (they were about a fifth of a step).  This reads numba's array data
+    model (its ``meminfo`` field): pyproject admits the numba versions it was tested with."""
     from numba.core import types
 
     def codegen(context, builder, signature, args):
-        out = []
-        for i, ty in enumerate(tup.types):
-            v = builder.extract_value(args[0], i)
-            if isinstance(ty, types.Array):
-                src = context.make_array(ty)(context, builder, value=v)
-                dst = context.make_array(ty)(context, builder)
-                for name in ("nitems", "itemsize", "data", "shape", "strides"):
-                    setattr(dst, name, getattr(src, name))
-                dst.meminfo = cgutils.get_null_value(dst.meminfo.type)
-                dst.parent = cgutils.get_null_value(dst.parent.type)
-                v = dst._getvalue()
-            out.append(v)
+        out = [_borrowed(context, builder, ty, builder.extract_value(args[0], i))
+               if isinstance(ty, types.Array) else builder.extract_value(args[0], i)
+               for i, ty in enumerate(tup.types)]
         return context.make_tuple(builder, tup, out)
     return tup(tup), codegen
 
@@ -90,7 +80,7 @@ def _scratch(J, K, M):
 
 @njit(cache=True, nogil=True)
 def _keep(arrays):
-    """Nothing: a call numba cannot drop, so the arrays behind ``_borrow``ed scratch live until
+    """Nothing: a call numba cannot drop, so the arrays behind borrowed scratch live until
     it (numba frees a variable after its last use)."""
     return None
 
