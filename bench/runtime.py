@@ -52,8 +52,10 @@ def pin_one_core() -> str:
 
 
 def schedule(offset: float, factor: float = 1.0, seconds: float = 600.0):
-    """Walk (1.0 m/s) and trot (2.2 m/s) plateaus of 10 s with 0.5 s ramps, shifted by
-    ``offset``, speeds times ``factor`` (a horse's legs are 1.83 times a dog's)."""
+    """Walk (1.0 m/s) and trot (2.2 m/s) speeds held for 0.5 s, every 10 s, joined by 9.5 s
+    linear ramps (so the speed command changes almost every frame: the harder case for the
+    runtime's clip-cost cache), shifted by ``offset``, speeds times ``factor`` (a horse's
+    legs are 1.83 times a dog's)."""
     keys, t, hi = [], -offset, False
     while t < seconds:
         v = (2.2 if hi else 1.0) * factor
