@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mkmquad.core.contact import SupportPhases
+from mkmquad.core.vocabulary import FEET
 from mkmquad.rigging import QuadrupedRig
 from mkmquad.analysis.feet import (  # noqa: F401  (re-exported: the public names of support detection)
     EPS_FLOOR_REL, GROUND_BANDWIDTH_REL, GROUND_PEAK_FRACTION, HEIGHT_REL, ISOLATED_REST_MIN, K_EPS, K_H, K_V,
@@ -36,9 +37,10 @@ class FootSignals:
     Attributes
     ----------
     height : ndarray, shape (F, 4)
-        Height of the foot's lowest point above the ground (metres).  The lowest point is
-        the lowest of the foot's distal joints: wrist/ankle, phalanx joint (when the rig
-        has one) and extremity.
+        Height of the foot's lowest point (metres) above the ground, or, with a ``floor``,
+        above the floor plane through the foot's own contact level (what the detector
+        compares with ``h``).  The lowest point is the lowest of the foot's distal joints:
+        wrist/ankle, phalanx joint (when the rig has one) and extremity.
     speed : ndarray, shape (F, 4)
         Speed (m/s) of that point: central differences in time (one-sided at the first and
         last frame), ``|p[t+1] - p[t-1]| * fps / 2`` of the joint that is lowest at ``t``.
@@ -59,6 +61,8 @@ class FootSignals:
     fps : float
     distal_joints : tuple
         Per foot, the skeleton indices searched for the lowest point (wrist first).
+    reference : str
+        What ``height`` is measured from: ``"ground"`` or ``"contact level"``.
     """
 
     height: np.ndarray
@@ -70,6 +74,7 @@ class FootSignals:
     leg_length: np.ndarray
     fps: float
     distal_joints: tuple
+    reference: str = "ground"
 
     @property
     def n_frames(self) -> int:
@@ -129,7 +134,7 @@ def estimate_ground(lowest_y, leg_length) -> float:
     return float(np.median(near)) if near.size else float(peak)
 
 
-def foot_signals(motion, rig: QuadrupedRig, ground: float | None = None) -> FootSignals:
+def foot_signals(motion, rig: QuadrupedRig, ground: float | None = None, floor=None) -> FootSignals:
     """Height and speed of each foot's lowest point, per frame.
 
     Parameters
@@ -140,6 +145,10 @@ def foot_signals(motion, rig: QuadrupedRig, ground: float | None = None) -> Foot
         The four legs (wrist/ankle and extremity required, phalanx optional).
     ground : float, optional
         Ground height (metres, Y).  Default: :func:`estimate_ground`.
+    floor : mapping, optional
+        The ``thresholds`` of a detection (``contact_levels {foot: metres}``, ``floor_slope
+        [a, b]``): heights are then measured as the detector measures them, above the plane
+        ``y = a x + b z + level`` of each foot.
 
     Returns
     -------
@@ -150,8 +159,14 @@ def foot_signals(motion, rig: QuadrupedRig, ground: float | None = None) -> Foot
     idx = distal_joints(motion, rig)                      # (4, 3)
     legs = leg_lengths(motion, rig)
     p = motion.positions[:, idx]                          # (F, 4, 3, 3)
-    arg = np.argmin(p[..., 1], axis=2)                    # (F, 4) column of the lowest joint
-    lowest_y = np.take_along_axis(p[..., 1], arg[..., None], axis=2)[..., 0]
+    y = p[..., 1]
+    levels = (floor or {}).get("contact_levels")
+    if levels:
+        a, b = (floor.get("floor_slope") or (0.0, 0.0))
+        lv = np.array([float(levels[f]) for f in FEET])
+        y = y - (a * p[..., 0] + b * p[..., 2]) - lv[None, :, None]
+    arg = np.argmin(y, axis=2)                            # (F, 4) column of the lowest joint
+    lowest_y = np.take_along_axis(y, arg[..., None], axis=2)[..., 0]
     # Speeds of every distal joint, then the one that is lowest at each frame: switching the
     # lowest joint (heel -> toe) must not show up as a jump of "the lowest point".
     vel = np.gradient(p, 1.0 / fps, axis=0)
@@ -162,13 +177,14 @@ def foot_signals(motion, rig: QuadrupedRig, ground: float | None = None) -> Foot
     rest_all = np.minimum(back, fwd)
     take = lambda a: np.take_along_axis(a, arg[..., None], axis=2)[..., 0]  # noqa: E731
     if ground is None:
-        g, auto = estimate_ground(lowest_y, float(np.mean(legs))), True
+        g, auto = estimate_ground(p[..., 1].min(axis=2), float(np.mean(legs))), True
     else:
         g, auto = _finite(ground, "ground height"), False
-    return FootSignals(height=lowest_y - g, speed=take(speed_all), rest_speed=take(rest_all),
-                       lowest_joint=idx[np.arange(4)[None, :], arg], ground_height=g,
-                       ground_auto=auto, leg_length=legs, fps=fps,
-                       distal_joints=tuple(tuple(int(j) for j in dict.fromkeys(row)) for row in idx))
+    return FootSignals(height=lowest_y - (0.0 if levels else g), speed=take(speed_all),
+                       rest_speed=take(rest_all), lowest_joint=idx[np.arange(4)[None, :], arg],
+                       ground_height=g, ground_auto=auto, leg_length=legs, fps=fps,
+                       distal_joints=tuple(tuple(int(j) for j in dict.fromkeys(row)) for row in idx),
+                       reference="contact level" if levels else "ground")
 
 
 def detect(motion, rig: QuadrupedRig, **options) -> SupportPhases:

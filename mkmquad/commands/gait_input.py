@@ -78,7 +78,7 @@ def load_gait_input(path, *, units=None, up=None, fps=None, joints=None, role_ma
         # the travel rebuilt at the belt speed: the gait speed is the belt speed
         t = np.arange(analysed.n_frames) / float(analysed.fps)
         root = root - t[:, None] * np.asarray(ath["belt_velocity"], dtype=np.float64)[None, :]
-    signals = foot_signals(motion, rig, sup.ground_height) if need_signals else None
+    signals = foot_signals(motion, rig, sup.ground_height, floor=sup.thresholds) if need_signals else None
     out = GaitInput(asup, root, hip_h, pat.value, signals, "motion", list(motion.warnings) + list(pat.warnings))
     out.cycle, out.rest = cycle, rest
     out.clip_supports = sup          # detected on the clip itself (what detect-supports gives)
@@ -111,5 +111,5 @@ def _load_s4d(path, *, need_signals=False) -> GaitInput:
     signals = None
     if need_signals:
         from mkmquad.analysis.supports import foot_signals
-        signals = foot_signals(motion, rig, sup.ground_height)
+        signals = foot_signals(motion, rig, sup.ground_height, floor=sup.thresholds)
     return GaitInput(sup, root, hip_h, pattern, signals, "s4d", ())

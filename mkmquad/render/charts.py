@@ -137,7 +137,9 @@ def _draw_curves(axes, signals, thr, w0, w1) -> None:
         # speed spikes of swinging feet would squash the threshold into the x axis
         top = max(6 * v, float(np.nanpercentile(speed, 90)) if speed.size else 0.0)
         av.set_ylim(0.0, 1.05 * top)
-    ah.set_ylabel("height of lowest\npoint (m)")
+    # heights as the detector compares them with h: above each foot's own contact level
+    per_foot = getattr(signals, "reference", "ground") == "contact level"
+    ah.set_ylabel("lowest point above\nits contact level (m)" if per_foot else "height of lowest\npoint (m)")
     av.set_ylabel(f"{speed_name} of lowest\npoint (m/s)")
     # legends above the panels: the curves fill the whole height
     for a_ in (ah, av):

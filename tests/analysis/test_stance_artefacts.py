@@ -119,3 +119,22 @@ def test_a_standing_animal_is_not_in_place():
     rig = map_quadruped(res.motion.skeleton, res.motion.positions, None)
     sp = S.detect(res.motion, rig)
     assert not sp.thresholds["in_place"] and sp.contact.all()
+
+
+def test_chart_heights_are_measured_as_the_detector_measures_them():
+    # markers above/below the paw by a different amount per foot, on a 2 degree floor: the
+    # curves the chart draws against h must put every planted foot at its own level (0), as
+    # the detector does, not at the one ground's offset of each marker
+    exp = json.loads((SAMPLES / "dog_trot.expected.json").read_text())
+    motion, rig, truth = BENCH.synth_at(exp, 60.0)
+    off = np.array([0.03, -0.025, 0.01, -0.03])
+    m = A.tilt_floor(A.contact_offsets(motion, rig, offsets=off)[0], degrees=2.0, offset=0.05)
+    sup = S.detect(m, rig)
+    planted = np.asarray(truth, bool)
+    per_foot = S.foot_signals(m, rig, sup.ground_height, floor=sup.thresholds)
+    one_floor = S.foot_signals(m, rig, sup.ground_height)
+    assert per_foot.reference == "contact level" and one_floor.reference == "ground"
+    for k in range(4):
+        assert np.median(per_foot.height[planted[:, k], k]) == pytest.approx(0.0, abs=3e-3)
+    spread = [np.median(one_floor.height[planted[:, k], k]) for k in range(4)]
+    assert max(spread) - min(spread) > 0.04  # what the one-floor curves showed
