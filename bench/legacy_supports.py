@@ -2,7 +2,8 @@
 
 Kept only for ``bench/supports_accuracy.py`` ("this detector before the change"): not part
 of the package, never imported by it.  Do not edit: it is the reference the detector of
-issue 11 is compared with.  Only its imports follow the package's layout.
+issue 11 is compared with.  Only its imports follow the package's layout, and its copy of
+the speed-only peer is gone (the peer is ``bench/speed_only.py``).
 """
 
 from __future__ import annotations
@@ -866,36 +867,3 @@ def _nonneg(value, what) -> float:
     if v < 0:
         raise ValidationError(f"{what}: expected a duration >= 0 s, got {value!r}")
     return v
-
-
-def speed_only_baseline(motion, rig: QuadrupedRig, threshold: float = 0.002) -> SupportPhases:
-    """Comparison only: the speed-only contact rule of motion-learning pipelines.
-
-    HumanML3D's ``foot_detect`` marks a foot joint in contact at frame ``t`` when its
-    squared displacement to frame ``t + 1`` is under a fixed threshold (0.002 m^2 per
-    frame there, for skeletons scaled to a human at 20 fps).  Here: the extremity of each
-    leg, ``|p[t+1] - p[t]|^2 < threshold`` in metres, the last frame copying the one before;
-    no height test, no clean-up, nothing scaled to the animal or the frame rate.  Used by
-    ``bench/supports_accuracy.py``; not exposed by the CLI.
-
-    Parameters
-    ----------
-    motion : Motion
-        At least 2 frames.
-    rig : QuadrupedRig
-    threshold : float
-        Squared metres per frame.
-
-    Returns
-    -------
-    SupportPhases
-    """
-    _check_inputs(motion, rig)
-    idx = distal_joints(motion, rig)[:, 2]
-    p = motion.positions[:, idx]                          # (F, 4, 3)
-    d2 = np.sum(np.diff(p, axis=0) ** 2, axis=-1)         # (F-1, 4)
-    c = d2 < threshold
-    contact = np.concatenate([c, c[-1:]], axis=0)
-    return SupportPhases(contact, float(motion.fps), 0.0,
-                         {"height": None, "speed": float(np.sqrt(threshold) * motion.fps), "auto": False,
-                          "rule": f"HumanML3D-style: squared extremity displacement per frame < {threshold:g} m^2"})

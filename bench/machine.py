@@ -1,7 +1,9 @@
-"""What machine a benchmark ran on, for the line under each results table."""
+"""What machine a benchmark ran on, for the line under each results table, and writing
+the table."""
 
 from __future__ import annotations
 
+import pathlib
 import platform
 
 
@@ -15,3 +17,13 @@ def cpu_name() -> str:
     except OSError:
         pass
     return platform.processor() or "unknown CPU"
+
+
+def write_table(text: str, out) -> None:
+    """Print a results table and write it to ``out`` (atomically; its folder created)."""
+    from mkmquad.formats.atomic import atomic_write
+
+    print(text)
+    pathlib.Path(out).parent.mkdir(parents=True, exist_ok=True)
+    with atomic_write(out, encoding="utf-8") as fh:
+        fh.write(text)

@@ -31,7 +31,7 @@ import platform  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
-from machine import cpu_name  # noqa: E402
+from machine import cpu_name, write_table  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 CLIPS = ROOT / "sample_motions" / "scenes" / "clips"
@@ -151,10 +151,7 @@ def main():
               "Goal (issue 12): 10,000 animals <= 16.7 ms per frame on one core, one animal <= 1 ms; "
               "ozz-animation (C++, SIMD) reference: 54 ms per frame for 10,000."]
     text = "\n".join(lines) + "\n"
-    print(text)
-    out = pathlib.Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
+    write_table(text, args.out)
 
 
 if __name__ == "__main__":

@@ -502,11 +502,8 @@ def main(argv=None):
             f"misses a foot's events entirely. ({t_art:.1f} s)\n\n" + artefact_accuracy.table(art)
             + "\n\n## Per sample (ours / speed-only)\n\n" + compact_table(results, patterns)
             + "\n\n## Every condition\n\n" + table(results) + "\n")
-    print(text)
-    pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    from mkmquad.formats.atomic import atomic_write
-    with atomic_write(args.out, encoding="utf-8") as fh:
-        fh.write(text)
+    from machine import write_table
+    write_table(text, args.out)
     return 0
 
 

@@ -67,11 +67,8 @@ def main(argv=None):
         lines.append(f"| {label} | {who} | {n} | {wm:.3f} | {wb:.3f} | {cm:.3f} | {cb:.3f} "
                      f"| {n / wm:,.0f} | {n / cm:,.0f} |")
     text = "\n".join(lines) + "\n"
-    print(text)
-    pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    from mkmquad.formats.atomic import atomic_write
-    with atomic_write(args.out, encoding="utf-8") as fh:
-        fh.write(text)
+    from machine import write_table
+    write_table(text, args.out)
     return 0
 
 
