@@ -111,10 +111,18 @@ def ground_params(ground):
 @njit(**_INL)
 def ground_height(kind, par, grid, x, z):
     """The height of :mod:`mkmquad.animation.ground`'s grounds at ``(x, z)`` (same formulas)."""
-    gp = (par[0], par[1], par[2], par[3], par[4])
-    if kind == HEIGHTMAP:
-        return _bilinear(grid, gp, x, z) if (math.isfinite(x) and math.isfinite(z)) else math.nan
-    return _analytic(kind, gp, z)
+    return _ground_at(kind, (par[0], par[1], par[2], par[3], par[4]), grid, x, z)
+
+
+@njit(**_INL)
+def _ground_at(kind, gp, grid, x, z):
+    """:func:`ground_height` with the params as a tuple ``gp`` (NaN off a heightmap's
+    defined points: non-finite ``x`` or ``z``)."""
+    if kind != HEIGHTMAP:
+        return _analytic(kind, gp, z)
+    if math.isfinite(x) and math.isfinite(z):
+        return _bilinear(grid, gp, x, z)
+    return math.nan
 
 
 @njit(**_INL)
@@ -335,13 +343,7 @@ def _feet(tgt, E, stance, u, started, a, contact, fp, clear, lxz, ly, gkind, gp,
     """Extremity targets: footprints dropped on the ground at touchdown and held; in swing
     the clip's path with the lift-off offset faded out, never below the ground."""
     for i in range(4):
-        x, z = E[i, 0], E[i, 2]
-        if gkind != HEIGHTMAP:
-            gE = _analytic(gkind, gp, z)
-        elif math.isfinite(x) and math.isfinite(z):
-            gE = _bilinear(grid, gp, x, z)
-        else:
-            gE = math.nan
+        gE = _ground_at(gkind, gp, grid, E[i, 0], E[i, 2])
         prev = contact[a, i] if started else False
         st = stance[i]
         if st and not prev:
@@ -361,12 +363,7 @@ def _feet(tgt, E, stance, u, started, a, contact, fp, clear, lxz, ly, gkind, gp,
             s = uu * uu * (3.0 - 2.0 * uu)
             x = E[i, 0] + (1.0 - s) * lxz[a, i, 0]
             z = E[i, 2] + (1.0 - s) * lxz[a, i, 1]
-            if gkind != HEIGHTMAP:
-                g = _analytic(gkind, gp, z)
-            elif math.isfinite(x) and math.isfinite(z):
-                g = _bilinear(grid, gp, x, z)
-            else:
-                g = math.nan
+            g = _ground_at(gkind, gp, grid, x, z)
             tgt[i, 0], tgt[i, 1], tgt[i, 2] = x, max(E[i, 1] + (1.0 - s) * ly[a, i] + s * g, g), z
 
 
