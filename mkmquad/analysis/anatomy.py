@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mkmquad.analysis.feet import height_above_floor
 from mkmquad.errors import ValidationError
 
 PATTERNS = ("plantigrade", "digitigrade", "unguligrade")
@@ -146,12 +147,10 @@ def _locomotion_supports(motion, rig, supports, th, L):
 def _foot_evidence(motion, leg, foot, sel, floor, leg_len) -> dict:
     """One foot's segment angles, proportions and votes over its frames ``sel (F,)``."""
     pos = motion.positions
-    a, b = floor["slope"]
     h = floor["h"]
 
     def height(j):
-        p = pos[sel, j]
-        return p[:, 1] - (a * p[:, 0] + b * p[:, 2]) - float(floor["levels"][foot])
+        return height_above_floor(pos[sel, j], floor["slope"], float(floor["levels"][foot]))
 
     ns = int(sel.sum())
     wj = motion.skeleton.index(leg["distal"])

@@ -105,6 +105,14 @@ def leg_lengths(motion, rig) -> np.ndarray:
     return out
 
 
+def height_above_floor(p, slope, level):
+    """Height (metres) of points ``p (..., 3)`` (x, y, z; Y up) above the floor plane
+    ``y = a x + b z + level`` (``slope (a, b)``; ``level`` broadcast against ``p[..., 1]``:
+    a foot's contact level, or one per foot): what support detection compares with h."""
+    a, b = slope
+    return p[..., 1] - (a * p[..., 0] + b * p[..., 2]) - level
+
+
 def _finite(value, what) -> float:
     try:
         v = float(value)

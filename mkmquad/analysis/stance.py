@@ -642,8 +642,7 @@ def _decide(cfg, kin, sigma, levels) -> dict:
     h, v = _proposed(cfg, sigma)
     still0 = np.min(kin["rest"], axis=2) < v
     fm = floor_model(kin["low"], clean_mask(still0, cfg["min_phase_f"], cfg["min_gap_f"]), L, sigma, levels)
-    a, b = fm["slope"]
-    hj = p[..., 1] - (a * p[..., 0] + b * p[..., 2]) - fm["levels"][None, :, None]   # (F, 4, 3)
+    hj = _sup.height_above_floor(p, fm["slope"], fm["levels"][None, :, None])   # (F, 4, 3)
     contact = _support_mask(cfg, kin, hj, h, v)
     stats = planted_stats(p, hj, contact)
     planted, n_dev, lag1 = stats["path"]

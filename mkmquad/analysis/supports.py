@@ -25,7 +25,7 @@ from mkmquad.rigging import QuadrupedRig
 from mkmquad.analysis.feet import (  # noqa: F401  (re-exported: the public names of support detection)
     EPS_FLOOR_REL, GROUND_BANDWIDTH_REL, GROUND_PEAK_FRACTION, HEIGHT_REL, ISOLATED_REST_MIN, K_EPS, K_H, K_V,
     MIN_DURATION_REL, NOISE_CLIP, NOISE_CLIP_GAIN, NOISE_MIN_SAMPLES, SPEED_REL, _check_inputs, _finite,
-    _joint_index, _nonneg, distal_joints, leg_lengths, parse_threshold, refine_tolerance)
+    _joint_index, _nonneg, distal_joints, height_above_floor, leg_lengths, parse_threshold, refine_tolerance)
 
 from mkmquad.analysis.runs import clean_mask  # noqa: F401  (re-exported: the clean-up rule)
 
@@ -162,9 +162,8 @@ def foot_signals(motion, rig: QuadrupedRig, ground: float | None = None, floor=N
     y = p[..., 1]
     levels = (floor or {}).get("contact_levels")
     if levels:
-        a, b = (floor.get("floor_slope") or (0.0, 0.0))
         lv = np.array([float(levels[f]) for f in FEET])
-        y = y - (a * p[..., 0] + b * p[..., 2]) - lv[None, :, None]
+        y = height_above_floor(p, floor.get("floor_slope") or (0.0, 0.0), lv[None, :, None])
     arg = np.argmin(y, axis=2)                            # (F, 4) column of the lowest joint
     lowest_y = np.take_along_axis(y, arg[..., None], axis=2)[..., 0]
     # Speeds of every distal joint, then the one that is lowest at each frame: switching the
