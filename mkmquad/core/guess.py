@@ -15,8 +15,17 @@ limb, minus those whose highest joint lies within 5 % of the highest limb (the s
 the second lowest / highest limb as the reference, so that one stray nub under the floor
 does not set the floor alone; the mean of both), averaged over frames.  The larger wins;
 when the two differ by less than half a limb, or three standard errors of the mean on few
-frames (``3 / sqrt(frames)``), the guess is close (a biped has two feet down, one head up):
-the tie is broken by the rule joint tracks use (below), and reported as ``tiebreak``.
+frames (``3 / sqrt(frames)``), the floor does not decide (a biped has two feet down, one head
+up; a galloping dog has few feet down and its head and two tails up).  The legs then decide:
+legs hang below the body, so along up most limbs point down from the joint
+``HANG_REACH`` (0.3) of the body size up their chain (the elbow or knee of a leg), while along
+a horizontal axis a nose pointing one way is matched by a tail pointing the other.  A limb
+*hangs* along an axis when its median direction over the sampled frames is within 60 degrees
+of straight down (component below ``-HANG_COS``, 0.5) and *rises* when within 60 degrees of
+straight up; hanging minus rising limbs per axis, the larger is up (``hanging`` in the
+evidence, the winner as ``tiebreak``).  The guess stays *close* unless that count differs by
+``HANG_DECISIVE`` (3) limbs: more than a head and a tail can make up.  Equal counts fall to the
+rule joint tracks use (below).
 
 Units (m, cm, mm; inches and feet are never guessed) -- from the body's size, checked by how
 fast it moves:
@@ -43,6 +52,9 @@ UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 SIZE_RANGE = (0.3, 8.0)         #: metres: largest extent of a quadruped, small dog or cat to elephant
 TYPICAL_SIZE = 1.2              #: metres: the middle of it (geometric), for ties
 FROUDE_RANGE = (0.02, 8.0)      #: v^2 / (g h) of locomotion
+HANG_REACH = 0.3                #: of the body size: how far up its chain a limb's direction is read
+HANG_COS = 0.5                  #: cos 60 deg: a limb within 60 deg of straight down hangs
+HANG_DECISIVE = 3               #: limbs: a hanging count no head and tail can make up
 
 
 
@@ -148,7 +160,9 @@ def guess_up(positions, parents=None):
     nose and a tail tip, or the left and the right feet).  Per sampled frame, the limbs
     (leaves grouped per foot; every joint for joint tracks) within 5 % of the body size of
     the lowest value, minus those within 5 % of the highest, mean over frames: the
-    larger wins.  Close when the two differ by less than one limb.
+    larger wins.  When they differ by less than half a limb the limbs hanging below the
+    body decide (:func:`_hanging`), and the guess is close unless they differ by
+    ``HANG_DECISIVE`` limbs.
     """
     p = np.asarray(positions, dtype=np.float64)
     idx = _sample(p.shape[0], 32)
@@ -193,15 +207,58 @@ def guess_up(positions, parents=None):
     # A mean of per-frame limb counts (spread about one limb): half a limb, or three
     # standard errors on few frames.
     close = bool(abs(score["y"] - score["z"]) < max(0.5, 3.0 / np.sqrt(q.shape[0])))
-    tiebreak = None
+    tiebreak = hanging = None
     if close:
-        # Less than a limb apart (a biped has two feet down and one head up): the lowest
-        # joint stays steady along up and travels along the forward axis; for a still
-        # pose, more leaves near the floor (the documented rule of joint tracks).
-        best = tiebreak = _steady_up(p[_sample(p.shape[0], 32)], parents)
+        # The floor does not decide: the legs hang below the body along up.
+        hanging = _hanging(q, parents, joints, groups, size)
+        margin = hanging["y"] - hanging["z"]
+        if margin:
+            best = tiebreak = "y" if margin > 0 else "z"
+            close = abs(margin) < HANG_DECISIVE
+        else:
+            # No limb says either (a still pose, a rig of short chains): the lowest joint
+            # stays steady along up; for a still pose, more leaves near the floor.
+            best = tiebreak = _steady_up(p[_sample(p.shape[0], 32)], parents)
     return best, {"tiebreak": tiebreak, "rule": f"{what} on the floor (within 5 % of the body size of the lowest, and of the second "
-                          f"lowest) minus those at the top, mean over frames; the larger is up",
-                  "floor_minus_top": score, "ends": ends, "close": close}
+                          f"lowest) minus those at the top, mean over frames; the larger is up; when close, the "
+                          f"limbs hanging (within 60 deg of straight down from {HANG_REACH} of the body size up "
+                          f"their chain) minus those rising",
+                  "floor_minus_top": score, "ends": ends, "hanging": hanging, "close": close}
+
+
+def _hanging(q, parents, leaves, groups, size) -> dict:
+    """Per axis name, the limbs that hang minus those that rise, in sampled positions
+    ``(F, J, 3)``.
+
+    A leaf's direction is read from the ancestor where its chain reaches ``HANG_REACH`` of the
+    body size (median bone lengths over the frames); leaves of one limb (``groups``) average
+    their median directions.  Limbs shorter than that reach are not counted.
+    """
+    parents = np.asarray(parents)
+    has_parent = parents >= 0
+    bone = np.zeros(len(parents))
+    bone[has_parent] = np.median(np.linalg.norm(q[:, has_parent] - q[:, parents[has_parent]], axis=-1), axis=0)
+    tips, bases, labels = [], [], []
+    for leaf, g in zip(leaves, groups):  # a loop over leaves (a handful), vectorized over frames
+        reach, k = 0.0, int(leaf)
+        while parents[k] >= 0 and reach < HANG_REACH * size:
+            reach += bone[k]
+            k = int(parents[k])
+        if reach >= HANG_REACH * size:
+            tips.append(int(leaf))
+            bases.append(k)
+            labels.append(int(g))
+    out = {}
+    if not tips:
+        return {"y": 0, "z": 0}
+    v = q[:, tips] - q[:, bases]                                        # (F, L, 3)
+    unit = v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
+    labels = np.asarray(labels)
+    for axis, name in ((1, "y"), (2, "z")):
+        per_leaf = np.median(unit[..., axis], axis=0)
+        per_limb = np.array([per_leaf[labels == g].mean() for g in np.unique(labels)])
+        out[name] = int((per_limb < -HANG_COS).sum() - (per_limb > HANG_COS).sum())
+    return out
 
 
 def _steady_up(positions_source, parents=None) -> str:
@@ -247,7 +304,11 @@ def summary(key: str, evidence: dict) -> str:
             c = evidence["near_floor"]
             return f"joints near the floor along y {c['y']:.1f}, z {c['z']:.1f}"
         v = evidence.get("floor_minus_top", {})
-        return f"limbs on the floor minus at the top: y {v.get('y', 0):.2f}, z {v.get('z', 0):.2f}"
+        text = f"limbs on the floor minus at the top: y {v.get('y', 0):.2f}, z {v.get('z', 0):.2f}"
+        h = evidence.get("hanging")
+        if h:
+            text += f"; limbs hanging minus rising: y {h['y']}, z {h['z']}"
+        return text
     sizes = evidence.get("size_m", {})
     cands = evidence.get("candidates", [])
     return "body " + " or ".join(f"{sizes[u]:.2f} m in {u}" for u in cands)

@@ -85,3 +85,57 @@ def test_evidence_and_close_warning_reach_the_user(run_cli, tmp_path):
     assert doc["units_evidence"]["close"] and set(doc["units_evidence"]["candidates"]) == {"cm", "mm"}
     warn = [ln for ln in r.stderr.splitlines() if "units guess" in ln]
     assert len(warn) == 1 and "--units" in warn[0]
+
+
+HUMANS = ROOT / "tests" / "data" / "humans"
+
+
+def _up_guess(positions_world, parents, up):
+    from mkmquad.core.guess import guess_up
+    return guess_up(positions_world @ world_from_source(up), parents)
+
+
+@pytest.mark.parametrize("name", ["cmu_wave", "mixamo_wave", "bandai_wave", "cmu_walk"])
+def test_hanging_limbs_decide_where_the_floor_does_not(name):
+    """A standing human waving has two feet on the floor and a hand, a head at the top: the
+    floor rule is close.  The legs and the lowered arm hang below the body along up, so the
+    guess is right in both source conventions, travelling or in place (truth: the generator's
+    ``truth.json``, Y up)."""
+    import json
+    from mkmquad.formats import load_motion
+    truth = json.loads((HUMANS / "truth.json").read_text())[f"{name}.bvh"]
+    m = load_motion(HUMANS / f"{name}.bvh", units=truth["units"], up=truth["up"])
+    p = m.positions
+    travel = (p[-1, 0] - p[0, 0]) * np.array([1.0, 0.0, 1.0]) / max(len(p) - 1, 1)
+    decided_by_limbs = 0
+    for q in (p, p - (np.arange(len(p))[:, None] * travel)[:, None, :]):
+        for up in ("y", "z"):
+            got, ev = _up_guess(q, m.skeleton.parents, up)
+            assert got == up, (name, up, ev)
+            if ev["hanging"] is not None:  # the floor was close: the limbs decided
+                assert ev["hanging"][up] > ev["hanging"]["z" if up == "y" else "y"], ev
+                decided_by_limbs += 1
+    assert decided_by_limbs >= 2
+
+
+def test_hanging_counts_limbs_pointing_down_along_up():
+    """An analytic body (Y up, facing +Z): four legs straight down, a neck and head forward
+    and up, a tail back and slightly down.  Along Y four limbs hang and the head rises; along
+    Z the head rises and the tail hangs, so a horizontal axis scores nothing."""
+    from mkmquad.core.guess import _hanging
+    #        0 root  1 chest  2-3 LF  4-5 RF  6-7 LH  8-9 RH  10-11 neck/head  12-13 tail
+    parents = [-1, 0, 1, 2, 1, 4, 0, 6, 0, 8, 1, 10, 0, 12]
+    pos = np.array([[0, .6, 0], [0, .6, .6], [.15, .3, .6], [.15, 0, .6], [-.15, .3, .6], [-.15, 0, .6],
+                    [.15, .3, 0], [.15, 0, 0], [-.15, .3, 0], [-.15, 0, 0],
+                    [0, .8, .8], [0, .9, 1.0], [0, .55, -.3], [0, .5, -.6]], float)
+    leaves = np.array([3, 5, 7, 9, 11, 13])
+    groups = np.arange(6)
+    got = _hanging(pos[None], parents, leaves, groups, size=1.6)
+    # legs: 0.64 m chains > 0.3 * 1.6 m, straight down; head: chest to head tip (0, 0.3, 0.4),
+    # 53 deg from up along Y, 37 deg from +Z; tail: (0, -0.1, -0.6), 9 deg from -Z
+    assert got == {"y": 4 - 1, "z": 1 - 1}
+    # the same body lying on its side (its legs along X): nothing hangs or rises along Y
+    side = pos[:, [1, 0, 2]]
+    assert _hanging(side[None], parents, leaves, groups, size=1.6)["y"] == 0
+    # and a limb shorter than the reach is not counted: a tiny body of the same shape
+    assert _hanging(pos[None] * 0.1, parents, leaves, groups, size=1.6) == {"y": 0, "z": 0}
