@@ -10,9 +10,10 @@ Two rules the automatic mapping applies to each leg chain before it places the r
 
   1. longer than twice the segment above it (no animal has phalanges twice its
      metapodials: bear 1.4, human finger 1.3, horse 0.6);
-  2. pointing up (its height above its parent more than half its length) or sideways (its
-     component along the body's left axis more than 0.7 of its length) in the reference
-     pose: a toe tip points down or forward;
+  2. pointing up (its height above its parent more than half its length, on a limb that
+     hangs: the leaf's parent below the chain's top) or sideways (its component along the
+     body's left axis more than 0.7 of its length) in the reference pose: a toe tip points
+     down or forward;
   3. moving while its parent stays (with positions): over the 30 % of frames where the
      parent moves least, the leaf's median displacement more than 1.5 times the
      parent's (a toe tip in contact is the pivot of a rolling paw, it moves *less*).
@@ -82,7 +83,9 @@ def leaf_evidence(ctx, chain, left):
     if above > 0 and seg > MAX_DISTAL_RATIO * above:
         why.append(f"{seg / above:.1f} times as long as the segment above")
     d = ref[x] - ref[y]
-    if d[1] > UP_FRACTION * seg:
+    # Up is evidence only on a limb that hangs (its leaf's parent below the chain's top): a
+    # raised limb (a waving arm) points its leaf up whatever the leaf is.
+    if d[1] > UP_FRACTION * seg and ref[y][1] < ref[chain[0]][1]:
         why.append("points up")
     if left is not None and abs(float(d @ left)) > SIDE_FRACTION * seg:
         why.append("points sideways")
