@@ -342,3 +342,17 @@ def test_gait_does_not_depend_on_start_frame_or_rate(name, stride, lead_in, fps)
     assert rep.gait == expected, [s.reason for s in rep.segments]
     seg = [s for s in rep.segments if s.gait == expected][0]
     assert seg.period == pytest.approx(stride / fps)
+
+
+@pytest.mark.parametrize("a,b", [("walk", "bound"), ("walk", "pronk"), ("walk", "trot"), ("amble", "half_bound")])
+def test_strides_of_one_gait_stay_regular_beside_another(a, b):
+    """A foot's search window follows the local gait: a clip-wide typical phase (a mix of
+    both gaits' phases) threw steady walk strides' touchdowns into their neighbours."""
+    first = cyclic_contact(*TEXTBOOK[a], stride=40, n_strides=5)
+    second = cyclic_contact(*TEXTBOOK[b], stride=24, n_strides=6)
+    n = first.shape[0]
+    rep = G.analyse(supports(np.concatenate([first, second])))
+    inside = [(s, a if s.end <= n else b) for s in rep.strides if s.end <= n or s.start >= n + 24]
+    assert len(inside) >= 9
+    for s, want in inside:
+        assert s.regular and s.gait == want, (s.start, s.end, s.touchdowns, s.reason)

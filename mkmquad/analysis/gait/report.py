@@ -288,9 +288,11 @@ def analyse(supports, root_positions=None, hip_height=None, *, frames=None,
     hip_height : float, optional
         Hip height above the ground (m) for the Froude number.
     frames : (int, int), optional
-        Window ``[A, B)``: analyse only these frames and return one segment for the window
-        (its gait from the mean numbers of the strides inside, ``unknown`` when fewer than
-        two thirds of them agree with it).
+        Window ``[A, B)``: one segment for the window, from the strides of the whole motion
+        that lie inside it (stands, strides and run labels are found on the whole motion):
+        the run label that at least two thirds of them carry, else ``unknown``. A window
+        equal to a segment of the whole-motion analysis gets that segment's gait, speed and
+        duty factors.
     bands : GaitBands
         Classification bands (``docs/gait.md``).
 
@@ -321,71 +323,83 @@ def analyse(supports, root_positions=None, hip_height=None, *, frames=None,
             raise ValidationError(f"root_positions: expected shape ({nf_all}, 3), got {root_all.shape}")
     if hip_height is not None and not (np.isfinite(hip_height) and hip_height > 0):
         raise ValidationError(f"hip_height: expected a positive number of metres, got {hip_height}")
-    offset = 0
+    window = None
     if frames is not None:
-        a, b = int(frames[0]), int(frames[1])
-        if not (0 <= a < b <= nf_all):
-            raise ValidationError(f"frames: expected A:B with 0 <= A < B <= {nf_all}, got {a}:{b}")
-        offset = a
-        c, root = c_all[a:b], (None if root_all is None else root_all[a:b])
-    else:
-        c, root = c_all, root_all
-    nf = c.shape[0]
-    seq = SupportSequence.from_contact(c, fps, offset)
-
-    # stand: long uninterrupted four-foot support, or a motion where no foot ever moves
-    st, s0, s1 = run_lengths(support_states(c))
-    min_len = max(1, int(round(bands.stand_min * fps)))
-    stand = [(int(x), int(y)) for s, x, y in zip(st, s0, s1) if s == 15 and (y - x >= min_len or
-                                                                            (x == 0 and y == nf))]
-    strides = find_strides(c, fps, root, hip_height, offset=offset, bands=bands, exclude=stand)
+        window = (int(frames[0]), int(frames[1]))
+        if not (0 <= window[0] < window[1] <= nf_all):
+            raise ValidationError(f"frames: expected A:B with 0 <= A < B <= {nf_all}, "
+                                  f"got {window[0]}:{window[1]}")
+    # strides, stands and run labels come from the whole clip, also for a window: a window
+    # then sees the touchdown at its first frame and its edge strides' neighbours, so a
+    # window equal to a segment of the whole-clip segmentation gets that segment's strides
+    stand = _stand_runs(c_all, fps, bands)
+    strides = find_strides(c_all, fps, root_all, hip_height, bands=bands, exclude=stand)
     strides = [replace(s, run_gait=cl.gait) for s, cl in zip(strides, run_labels(strides, bands))]
 
-    if frames is not None:
-        segments = [_window_segment(c, strides, stand, offset, fps, root, hip_height, bands)]
+    if window is None:
+        seq = SupportSequence.from_contact(c_all, fps)
+        segments = _segments(c_all, strides, stand, 0, fps, root_all, hip_height, bands)
     else:
-        segments = _segments(c, strides, stand, offset, fps, root, hip_height, bands)
+        a, b = window
+        seq = SupportSequence.from_contact(c_all[a:b], fps, a)
+        strides = [s for s in strides if a <= s.start and s.end <= b]
+        segments = [_window_segment(c_all, strides, a, b, fps, root_all, hip_height, bands)]
     automata = _automata(segments, strides)
-    return GaitReport(nf, fps, None if frames is None else (offset, offset + nf), seq, tuple(strides),
-                      tuple(segments), automata, None if hip_height is None else float(hip_height),
-                      root_all is not None, bands)
+    nf = nf_all if window is None else window[1] - window[0]
+    return GaitReport(nf, fps, window, seq, tuple(strides), tuple(segments), automata,
+                      None if hip_height is None else float(hip_height), root_all is not None, bands)
 
 
-def _no_stride_reason(c) -> str:
-    if not c.size:
+def _stand_runs(c, fps, bands) -> list:
+    """``[(start, end)]`` of the stands: four-foot support for at least ``bands.stand_min`` s,
+    or over the whole motion (no foot ever moves)."""
+    nf = c.shape[0]
+    st, s0, s1 = run_lengths(support_states(c))
+    min_len = max(1, int(round(bands.stand_min * fps)))
+    return [(int(x), int(y)) for s, x, y in zip(st, s0, s1)
+            if s == 15 and (y - x >= min_len or (x == 0 and y == nf))]
+
+
+def _no_stride_reason(c, a: int = 0, b: int | None = None) -> str:
+    """Why frames ``[a, b)`` of the motion ``c (F, 4)`` hold no stride."""
+    b = c.shape[0] if b is None else b
+    w = c[a:b]
+    if not w.size:
         return "no frames"
-    if not c.any():
+    if not w.any():
         return "no foot is ever in support"
-    lifts = [f for i, f in enumerate(FEET) if not c[:, i].all()]
+    lifts = [f for i, f in enumerate(FEET) if not w[:, i].all()]
     lh = _touchdowns(c)[FEET.index("LH")]
+    lh = lh[(lh >= a) & (lh < b)]
     if lh.size < 2:
         return f"no complete stride: LH lands {lh.size} time(s) (a stride runs from one LH touchdown " \
                f"to the next); feet that lift: {' '.join(lifts) or 'none'}"
-    return "no complete stride outside the stand phases"
+    return "no complete stride outside the stand phases" if (a, b) == (0, c.shape[0]) else \
+        "no complete stride inside the window (outside the stand phases)"
 
 
-def _window_segment(c, strides, stand, offset, fps, root, hip_height, bands) -> GaitSegment:
-    """The single segment of a ``frames`` window."""
-    nf = c.shape[0]
-    if stand and stand[0] == (0, nf):
-        return _plain_segment(c, 0, nf, offset, fps, root, hip_height, "stand",
+def _window_segment(c, strides, a, b, fps, root, hip_height, bands) -> GaitSegment:
+    """The single segment of a window ``[a, b)`` of the motion ``c`` (whole clip), from the
+    whole clip's strides that lie inside it: its gait is the run label that at least two
+    thirds of them carry (all of them for a window equal to a segment), else ``unknown``."""
+    if c[a:b].all():
+        return _plain_segment(c, a, b, 0, fps, root, hip_height, "stand",
                               "all four feet down over the whole window")
     if not strides:
-        return _plain_segment(c, 0, nf, offset, fps, root, hip_height, "unknown", _no_stride_reason(c))
+        return _plain_segment(c, a, b, 0, fps, root, hip_height, "unknown", _no_stride_reason(c, a, b))
     idx = list(range(len(strides)))
-    reg = [s for s in strides if s.regular]
-    if not reg:
-        seg = _segment_from_strides(strides, idx, fps, hip_height, start=offset, end=offset + nf,
-                                    cl=Classification("unknown", "no regular stride in the window"))
-        return seg
-    cl = _mean_classification(reg, bands)
-    agree = sum(s.run_gait == cl.gait for s in strides)
-    if cl.gait != "unknown" and 3 * agree < 2 * len(strides):
-        labels = ", ".join(f"{g} x{sum(s.run_gait == g for s in strides)}"
-                           for g in dict.fromkeys(s.run_gait for s in strides))
-        cl = Classification("unknown", f"mixed strides in the window ({labels}); their mean "
-                            f"says {cl.gait}", cl.symmetry)
+    labels = [s.run_gait for s in strides]
+    count = {g: labels.count(g) for g in dict.fromkeys(labels)}
+    g = max(count, key=count.get)                    # ties: the label seen first
+    if len(count) == 1:
+        seg = _run_segment(strides, idx, fps, hip_height, bands)
+        return replace(seg, start=a, end=b)
+    mixed = ", ".join(f"{k} x{n}" for k, n in count.items())
+    if g != "unknown" and 3 * count[g] >= 2 * len(strides):
+        mean = _mean_classification([s for s in strides if s.run_gait == g and s.regular], bands)
+        cl = Classification(g, f"{count[g]}/{len(strides)} strides {g} ({mixed}); mean {g} stride: "
+                            f"{mean.reason}", mean.symmetry, mean.sequence, mean.lead)
     else:
-        cl = Classification(cl.gait, f"{agree}/{len(strides)} strides agree; mean stride: {cl.reason}",
-                            cl.symmetry, cl.sequence, cl.lead)
-    return _segment_from_strides(strides, idx, fps, hip_height, cl=cl, start=offset, end=offset + nf)
+        cl = Classification("unknown", f"mixed strides in the window ({mixed}): no gait holds two "
+                            "thirds of them")
+    return _segment_from_strides(strides, idx, fps, hip_height, cl=cl, start=a, end=b)

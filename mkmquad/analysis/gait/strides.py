@@ -10,7 +10,7 @@ import numpy as np
 from mkmquad.core.vocabulary import FEET, GRAVITY
 from mkmquad.core.automaton import support_states
 from mkmquad.errors import ValidationError
-from mkmquad.analysis.gait.classify import (Classification, DEFAULT_BANDS, GaitBands, _circ, _circ_mean,
+from mkmquad.analysis.gait.classify import (Classification, DEFAULT_BANDS, GaitBands, _circ,
                                             classify_gait, gait_numbers)
 from mkmquad.analysis.gait.states import run_lengths
 
@@ -106,29 +106,47 @@ def _speeds(root, starts, ends, fps):
         return np.where(dt > 0, np.linalg.norm(d, axis=1) / np.where(dt > 0, dt, 1), np.nan)
 
 
-def _touchdown_phases(tds, a, b, n):
+def _touchdown_phases(tds, a, b, n, bands: GaitBands = DEFAULT_BANDS):
     """Per stride ``[a, b)`` (``n`` frames) and foot: the number of touchdowns and the phase
     of the first one, ``(S, 4)`` each.
 
-    Each foot's touchdown is looked for in a one-stride window centred on that foot's
-    typical phase, not in [start, end): a foot landing with LH (trot, bound, pronk) then
-    does not flip between strides when detection puts it a frame before or after LH.
+    A foot that lands once inside the stride, clear of its ends, is counted there.  A foot
+    that lands *with* LH (trot, bound, pronk: within ``sync + guard`` of the stride's ends,
+    :class:`GaitBands`) is looked for in a one-stride window centred on its typical phase
+    instead, so that it does not flip between strides when detection puts it a frame
+    before or after LH; so is a foot that lands zero or two times inside the stride.  The
+    typical phase is local: the circular mean of the foot's touchdown phases in the stride
+    and the ``smooth // 2`` strides either side, so that in a clip that changes gait (walk,
+    then bound) it follows the gait of the stride, not the mean of the whole clip.
     """
+    reach = max(int(bands.smooth), 1) // 2
+    edge = np.maximum(bands.sync, 0.5 / n) + bands.guard
     counts = np.zeros((a.size, 4), dtype=np.int64)
     phase = np.zeros((a.size, 4))
+    idx = np.arange(a.size)
     for j, t in enumerate(tds):
         if t.size == 0:
             continue
         k = np.searchsorted(a, t, side="right") - 1
         ok = (k >= 0) & (t < b[np.maximum(k, 0)])
-        m = float(_circ_mean((t[ok] - a[k[ok]]) / n[k[ok]])) if ok.any() else 0.0
-        if j == FEET.index("LH"):
-            m = 0.0
+        # unit phasors of the touchdowns inside each stride, summed per stride and then over
+        # the neighbourhood of each stride (a sliding sum over stride indices)
+        z = np.zeros(a.size, dtype=np.complex128)
+        np.add.at(z, k[ok], np.exp(2j * np.pi * (t[ok] - a[k[ok]]) / n[k[ok]]))
+        cz = np.concatenate(([0], np.cumsum(z)))
+        zs = cz[np.minimum(idx + reach + 1, a.size)] - cz[np.maximum(idx - reach, 0)]
+        m = np.zeros(a.size) if j == FEET.index("LH") else _circ(np.angle(zs) / (2 * np.pi))
         lo = a + (m - 0.5) * n
         i0 = np.searchsorted(t, lo, side="left")
-        counts[:, j] = np.searchsorted(t, lo + n, side="left") - i0
-        first = t[np.minimum(i0, t.size - 1)]
-        phase[:, j] = _circ((first - a) / n)
+        centred = np.searchsorted(t, lo + n, side="left") - i0
+        centred_phase = _circ((t[np.minimum(i0, t.size - 1)] - a) / n)
+        # inside the stride itself
+        r0 = np.searchsorted(t, a, side="left")
+        inside = np.searchsorted(t, b, side="left") - r0
+        inside_phase = (t[np.minimum(r0, t.size - 1)] - a) / n
+        own = (j != FEET.index("LH")) & (inside == 1) & (inside_phase >= edge) & (inside_phase <= 1.0 - edge)
+        counts[:, j] = np.where(own, 1, centred)
+        phase[:, j] = np.where(own, inside_phase, centred_phase)
     return counts, phase
 
 
@@ -170,7 +188,7 @@ def find_strides(contact, fps: float, root_positions=None, hip_height=None, *, o
     n = (b - a).astype(np.float64)
     cum = np.concatenate((np.zeros((1, 4), np.int64), np.cumsum(c, axis=0)))
     duty = (cum[b] - cum[a]) / n[:, None]
-    counts, phase = _touchdown_phases(tds, a, b, n)
+    counts, phase = _touchdown_phases(tds, a, b, n, bands)
     regular = np.all(counts == 1, axis=1)
     states = support_states(c)
     flight = np.concatenate(([0], np.cumsum(states == 0)))
