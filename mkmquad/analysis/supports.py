@@ -63,6 +63,9 @@ class FootSignals:
         Per foot, the skeleton indices searched for the lowest point (wrist first).
     reference : str
         What ``height`` is measured from: ``"ground"`` or ``"contact level"``.
+    frame : str
+        Where positions and speeds are measured: ``"world"``, or ``"belt"`` for an in-place
+        clip (the detector's frame, which moves with the belt).
     """
 
     height: np.ndarray
@@ -75,6 +78,7 @@ class FootSignals:
     fps: float
     distal_joints: tuple
     reference: str = "ground"
+    frame: str = "world"
 
     @property
     def n_frames(self) -> int:
@@ -147,8 +151,10 @@ def foot_signals(motion, rig: QuadrupedRig, ground: float | None = None, floor=N
         Ground height (metres, Y).  Default: :func:`estimate_ground`.
     floor : mapping, optional
         The ``thresholds`` of a detection (``contact_levels {foot: metres}``, ``floor_slope
-        [a, b]``): heights are then measured as the detector measures them, above the plane
-        ``y = a x + b z + level`` of each foot.
+        [a, b]``, ``in_place``, ``belt_velocity [x, y, z]``): heights are then measured as the
+        detector measures them, above the plane ``y = a x + b z + level`` of each foot, and
+        for an in-place clip positions and speeds are in the belt's frame (``p - belt t``),
+        where a stance foot stands still.
 
     Returns
     -------
@@ -159,8 +165,13 @@ def foot_signals(motion, rig: QuadrupedRig, ground: float | None = None, floor=N
     idx = distal_joints(motion, rig)                      # (4, 3)
     legs = leg_lengths(motion, rig)
     p = motion.positions[:, idx]                          # (F, 4, 3, 3)
+    floor = floor or {}
+    if floor.get("in_place") and floor.get("belt_velocity") is not None:
+        # as the detector sees an in-place cycle: the travel rebuilt, stance feet still
+        belt = np.asarray(floor["belt_velocity"], dtype=np.float64).reshape(3)
+        p = p - (np.arange(p.shape[0]) / fps)[:, None, None, None] * belt
     y = p[..., 1]
-    levels = (floor or {}).get("contact_levels")
+    levels = floor.get("contact_levels")
     if levels:
         lv = np.array([float(levels[f]) for f in FEET])
         y = height_above_floor(p, floor.get("floor_slope") or (0.0, 0.0), lv[None, :, None])
@@ -183,7 +194,8 @@ def foot_signals(motion, rig: QuadrupedRig, ground: float | None = None, floor=N
                        rest_speed=take(rest_all), lowest_joint=idx[np.arange(4)[None, :], arg],
                        ground_height=g, ground_auto=auto, leg_length=legs, fps=fps,
                        distal_joints=tuple(tuple(int(j) for j in dict.fromkeys(row)) for row in idx),
-                       reference="contact level" if levels else "ground")
+                       reference="contact level" if levels else "ground",
+                       frame="belt" if floor.get("in_place") and floor.get("belt_velocity") is not None else "world")
 
 
 def detect(motion, rig: QuadrupedRig, **options) -> SupportPhases:

@@ -140,7 +140,9 @@ def _draw_curves(axes, signals, thr, w0, w1) -> None:
     # heights as the detector compares them with h: above each foot's own contact level
     per_foot = getattr(signals, "reference", "ground") == "contact level"
     ah.set_ylabel("lowest point above\nits contact level (m)" if per_foot else "height of lowest\npoint (m)")
-    av.set_ylabel(f"{speed_name} of lowest\npoint (m/s)")
+    # an in-place clip's speeds are in the belt's frame, where the detector compares them with v
+    belt = getattr(signals, "frame", "world") == "belt"
+    av.set_ylabel(f"{speed_name} of lowest\npoint{' on the belt' if belt else ''} (m/s)")
     # legends above the panels: the curves fill the whole height
     for a_ in (ah, av):
         a_.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=5, fontsize=8, frameon=False,
