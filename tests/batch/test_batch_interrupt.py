@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import pathlib
 import signal
 import subprocess
 import sys
@@ -12,20 +13,30 @@ import time
 import pytest
 
 from mkmquad.normalized import s4d
+from tests.batch import gated_jobs
 from tests.batch.conftest import copy_samples, read_manifest
 
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 
-def _start(lib, out):
-    return subprocess.Popen([sys.executable, "-m", "mkmquad", "batch", "encode", str(lib), "-o", str(out),
+
+def _start(lib, out, held):
+    """The batch CLI over ``lib`` whose jobs are held once 3 manifest lines exist
+    (``gated_jobs``): it cannot finish before the test's signal arrives."""
+    gate = {"manifest": str(out / "manifest.jsonl"), "lines": 3, "held": str(held)}
+    env = {**os.environ, gated_jobs.GATE: json.dumps(gate),
+           "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
+    return subprocess.Popen([sys.executable, "-c", gated_jobs.BOOT, "batch", "encode", str(lib), "-o", str(out),
                              "--jobs", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=ROOT, env=env,
                             start_new_session=True)  # its own process group, as a terminal's job
 
 
-def _wait_for_lines(out, n, proc, limit=120.0):
+def _wait_until_held(out, held, proc, limit=120.0):
+    """3 manifest lines are written and a worker is inside a held job: the batch is midway."""
     end = time.monotonic() + limit
     path = out / "manifest.jsonl"
     while time.monotonic() < end:
-        if path.exists() and path.read_bytes().count(b"\n") >= n:
+        if path.exists() and path.read_bytes().count(b"\n") >= 3 and held.exists():
             return
         if proc.poll() is not None:
             pytest.fail(f"the batch ended before it was interrupted: {proc.stderr.read()}")
@@ -42,7 +53,8 @@ def _check_outputs(out, lines):
         s4d.read(p)  # a file present is a whole file (written to a temporary, then renamed)
 
 
-#: 2 x 6 inputs: enough that a run interrupted after 3 lines is midway
+#: 2 x 6 inputs: at most 3 + 4 (the jobs in flight, two per worker, when the third line is
+#: written) finish before the held jobs wait for the signal
 SOME = {"dog_trot", "dog_walk_noise", "cat_half_bound", "horse_canter", "bear_amble", "dog_rotary_gallop"}
 N = 2 * len(SOME)
 
@@ -51,13 +63,13 @@ N = 2 * len(SOME)
 def library(tmp_path):
     copy_samples(tmp_path / "lib" / "one", SOME)
     copy_samples(tmp_path / "lib" / "two", SOME)
-    return tmp_path / "lib", tmp_path / "out"
+    return tmp_path / "lib", tmp_path / "out", tmp_path / "held"
 
 
 def test_ctrl_c_leaves_a_valid_manifest_and_no_partial_file(library):
-    lib, out = library
-    proc = _start(lib, out)
-    _wait_for_lines(out, 3, proc)
+    lib, out, held = library
+    proc = _start(lib, out, held)
+    _wait_until_held(out, held, proc)
     os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the whole foreground process group
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 1 and err.strip().splitlines()[-1] == "mkmquad: aborted", err
@@ -69,9 +81,9 @@ def test_ctrl_c_leaves_a_valid_manifest_and_no_partial_file(library):
 
 
 def test_sigkill_leaves_a_valid_manifest_and_resume_finishes_cleanly(library):
-    lib, out = library
-    proc = _start(lib, out)
-    _wait_for_lines(out, 3, proc)
+    lib, out, held = library
+    proc = _start(lib, out, held)
+    _wait_until_held(out, held, proc)
     os.killpg(proc.pid, signal.SIGKILL)  # no cleanup at all: runner and workers die at once
     proc.communicate(timeout=60)
     lines = read_manifest(out / "manifest.jsonl")  # whole lines only

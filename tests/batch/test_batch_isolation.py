@@ -9,12 +9,14 @@ from tests.batch import crashing_jobs
 from tests.batch.conftest import read_manifest, word_inputs
 
 
-def test_dead_and_hung_workers_are_that_inputs_error_and_the_rest_goes_on(tmp_path):
+def test_dead_and_hung_workers_are_that_inputs_error_and_the_rest_goes_on(tmp_path, monkeypatch):
     words = {"a_segv": "segv", "b_kill": "kill", "c_exit": "exit", "d_sleep": "sleep",
              **{f"ok{k}": "ok" for k in range(6)}}
     lib = word_inputs(tmp_path / "lib", words)
     out = tmp_path / "out"
-    totals = run_batch("encode", [str(lib)], str(out), jobs=2, timeout=3.0, job_function=crashing_jobs.job)
+    # the dying jobs die once the pool knows which worker runs them (crashing_jobs)
+    with crashing_jobs.mark_running(monkeypatch):
+        totals = run_batch("encode", [str(lib)], str(out), jobs=2, timeout=3.0, job_function=crashing_jobs.job)
     assert (totals["ok"], totals["failed"]) == (6, 4)
     errors = {r["input"].rsplit("/", 1)[-1]: r["error"] for r in read_manifest(out / "manifest.jsonl")
               if r["status"] == "error"}
