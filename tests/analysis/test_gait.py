@@ -356,3 +356,35 @@ def test_strides_of_one_gait_stay_regular_beside_another(a, b):
     assert len(inside) >= 9
     for s, want in inside:
         assert s.regular and s.gait == want, (s.start, s.end, s.touchdowns, s.reason)
+
+
+def _singlefoot_strides(duties, stride=80, lead_in=7):
+    """Lateral-sequence singlefoot strides (LH 0, LF 0.25, RH 0.5, RF 0.75), stride ``k`` with
+    every foot's duty factor ``duties[k]`` (its stances may run into the next stride)."""
+    phase = TEXTBOOK["walk"][0]
+    n = lead_in + stride * (len(duties) + 1) + 5
+    c = np.zeros((n, 4), dtype=bool)
+    for k, d in enumerate(list(duties) + [duties[-1]]):
+        for j, f in enumerate(FEET):
+            a = lead_in + int(round((k + phase[f]) * stride))
+            c[a:a + int(round(d * stride)), j] = True
+    return c
+
+
+@pytest.mark.parametrize("duties,want", [
+    ((0.46,) * 8, "amble"), ((0.54,) * 8, "walk"),
+    # strides either side of 0.5 in turn (a stance running into the next stride shifts the
+    # hind duty factor measured per stride: 0.47 / 0.53), walk and amble on their own, the
+    # run's mean within the guard of 0.5: unknown (as walkrun_001 frames 223-444: 0.46,
+    # 0.54, 0.485)
+    ((0.44, 0.56) * 4, "unknown"),
+    # in turn too (0.36 / 0.525), but the run's mean clear of the guard: the run decides
+    ((0.34, 0.55) * 4, "amble")])
+def test_walk_or_amble_is_decided_by_the_run_or_unknown(duties, want):
+    rep = G.analyse(supports(_singlefoot_strides(duties), 120.0))
+    # strides whose neighbours have neighbours (the first stride has no stance running in)
+    inner = [s for s in rep.strides if s.regular][2:-2]
+    assert len(inner) >= 4
+    assert {s.run_gait for s in inner} == {want}, [(s.gait, s.run_gait, s.duty_factor["LH"]) for s in inner]
+    if len(set(duties)) > 1:
+        assert {s.gait for s in inner} == {"walk", "amble"}
