@@ -344,7 +344,8 @@ def test_gait_does_not_depend_on_start_frame_or_rate(name, stride, lead_in, fps)
     assert seg.period == pytest.approx(stride / fps)
 
 
-@pytest.mark.parametrize("a,b", [("walk", "bound"), ("walk", "pronk"), ("walk", "trot"), ("amble", "half_bound")])
+@pytest.mark.parametrize("a,b", [("walk", "bound"), ("walk", "pronk"), ("walk", "trot"), ("amble", "half_bound"),
+                                 ("amble", "bound"), ("trot", "rotary_gallop"), ("pronk", "walk")])
 def test_strides_of_one_gait_stay_regular_beside_another(a, b):
     """A foot's search window follows the local gait: a clip-wide typical phase (a mix of
     both gaits' phases) threw steady walk strides' touchdowns into their neighbours."""
@@ -356,6 +357,9 @@ def test_strides_of_one_gait_stay_regular_beside_another(a, b):
     assert len(inside) >= 9
     for s, want in inside:
         assert s.regular and s.gait == want, (s.start, s.end, s.touchdowns, s.reason)
+        # the run label too: the last stride of one gait is not averaged with the first of
+        # the next into a third gait (or unknown)
+        assert s.run_gait == want, (s.start, s.end, s.run_gait)
 
 
 def _singlefoot_strides(duties, stride=80, lead_in=7):

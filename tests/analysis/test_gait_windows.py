@@ -18,7 +18,7 @@ from mkmquad.core.contact import SupportPhases
 
 FPS = 60.0
 #: (gait, strides) joined in this order; each gait a different rule of docs/gait.md
-PARTS = (("walk", 5), ("trot", 6), ("rotary_gallop", 6), ("amble", 5))
+PARTS = (("walk", 5), ("trot", 6), ("rotary_gallop", 6), ("amble", 5), ("bound", 5), ("pronk", 5))
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 DATA = ROOT.parent / "shared" / "data" / "real" / "labrador"
@@ -81,6 +81,28 @@ def test_a_window_on_a_known_part_is_that_gait(joined):
         seg = analyse(sup, root, 0.5, frames=(a, b)).segments[0]
         assert seg.gait == gait, (a, b, seg.reason)
         assert seg.n_strides >= 3
+
+
+def test_every_stride_inside_a_part_has_its_gait(joined):
+    """Run labels at a gait change: the last stride of one gait and the first of the next
+    are not averaged into a third gait or into unknown.  (A stride beside the change may be
+    irregular, a foot landing twice in its search window: that one is unknown, as a gait
+    change is; at most one per change.)"""
+    c, root, bounds = joined
+    rep = analyse(SupportPhases(c, FPS), root, 0.5)
+    checked = irregular = 0
+    for (gait, _), (a, b) in zip(PARTS, bounds):
+        for s in rep.strides:
+            if not (a <= s.start and s.end <= b):
+                continue
+            if not s.regular:
+                irregular += 1
+                assert s.run_gait == "unknown"
+                continue
+            assert s.run_gait == gait, (gait, s.start, s.end, s.gait, s.run_gait)
+            checked += 1
+    assert irregular <= len(PARTS) - 1
+    assert checked >= sum(n for _, n in PARTS) - 2 * len(PARTS)
 
 
 def test_a_window_starting_on_a_touchdown_keeps_that_stride():

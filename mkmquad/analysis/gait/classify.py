@@ -308,7 +308,8 @@ def run_labels(strides, bands: GaitBands = DEFAULT_BANDS) -> list:
     """Run-level labels: each regular stride classified from the mean of its neighbours.
 
     The neighbourhood is up to ``bands.smooth`` consecutive (touching, regular) strides
-    centred on the stride; irregular strides keep ``unknown``.
+    centred on the stride, less a neighbour on the far side of a gait change
+    (:func:`_one_gait`); irregular strides keep ``unknown``.
 
     Returns
     -------
@@ -328,5 +329,33 @@ def run_labels(strides, bands: GaitBands = DEFAULT_BANDS) -> list:
         if hi == lo:
             out.append(Classification(s.gait, s.reason, s.symmetry, s.sequence, s.lead))
         else:
-            out.append(_mean_classification(strides[lo:hi + 1], bands))
+            out.append(_mean_classification(_one_gait(strides, i, lo, hi), bands))
+    return out
+
+
+def _one_gait(strides, i, lo, hi) -> list:
+    """The strides ``lo..hi`` around stride ``i`` that may be one gait with it.
+
+    At a gait change (``g g | h h``: the stride's own label ``g`` on its other side too, the
+    neighbour's ``h`` beyond it too) the neighbour of the other run is left out, so the
+    last stride of one gait and the first of the next are not averaged into a third.  A
+    lone stride of another label (a stride a frame off a band, or strides that alternate)
+    stays in: that is the jitter the run-level mean is there to cancel."""
+    g = strides[i].gait
+
+    def same(a, b, label):
+        """Stride ``b`` (next to ``a``) regular, touching ``a`` and labelled ``label``."""
+        if not 0 <= b < len(strides) or not strides[b].regular or strides[b].gait != label:
+            return False
+        first, second = sorted((a, b))
+        return strides[first].end == strides[second].start
+
+    out = []
+    for j in range(lo, hi + 1):
+        h = strides[j].gait
+        if j != i and g != "unknown" and h not in ("unknown", g):
+            step = 1 if j > i else -1
+            if same(j, j + step, h) and same(i, i - step, g):
+                continue
+        out.append(strides[j])
     return out
