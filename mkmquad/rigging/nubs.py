@@ -17,6 +17,9 @@ Two rules the automatic mapping applies to each leg chain before it places the r
   3. moving while its parent stays (with positions): over the 30 % of frames where the
      parent moves least, the leaf's median displacement more than 1.5 times the
      parent's (a toe tip in contact is the pivot of a rolling paw, it moves *less*).
+     Both are read relative to the ground under the leg (:mod:`mkmquad.rigging.belt`,
+     ``tree._Ctx.read_ground``), so a clip in place or with its root pinned gives the
+     evidence of the clip that travels.
 
   Left and right legs of a pair are one rig: when either drops its leaf, both do (both
   must have one), so the two sides always map alike.  Only a leaf of the skeleton or a
@@ -33,6 +36,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from mkmquad.core.vocabulary import FEET, FORE, HIND
+from mkmquad.rigging.belt import stance_candidates, stillest
+
 #: leaf longer than this multiple of the segment above: not a phalanx
 MAX_DISTAL_RATIO = 2.0
 #: leaf above its parent by more than this fraction of its length: points up
@@ -41,8 +47,6 @@ UP_FRACTION = 0.5
 SIDE_FRACTION = 0.7
 #: leaf moving more than this multiple of its parent while the parent is stillest
 STILL_RATIO = 1.5
-#: fraction of frames taken as the parent's stillest
-STILL_FRACTION = 0.3
 #: leaves dropped at most per chain (an exporter's leaf bone, then the nub)
 MAX_DROPPED = 2
 #: calf words a HorseLink's extra segment repeats
@@ -53,7 +57,7 @@ def _norm(v):
     return np.linalg.norm(v, axis=-1)
 
 
-def leaf_evidence(ctx, chain, left):
+def leaf_evidence(ctx, chain, left, motion=True):
     """Why the chain's last joint is not a toe tip: a list of reasons (empty: it may be).
 
     Parameters
@@ -63,6 +67,9 @@ def leaf_evidence(ctx, chain, left):
         Joint indices top -> leaf, zero-length joints removed.
     left : ndarray (3,)
         The body's left axis (unit, horizontal) in the reference pose.
+    motion : bool
+        Also the test on the motion (3.), read in the ground's frame (``ctx.ground_motion``);
+        without it only the shape (1., 2.).
     """
     if len(chain) < 5:  # a chain of 4 needs its leaf: root, mid, distal, extremity
         return []
@@ -89,25 +96,16 @@ def leaf_evidence(ctx, chain, left):
         why.append("points up")
     if left is not None and abs(float(d @ left)) > SIDE_FRACTION * seg:
         why.append("points sideways")
-    if pos is not None and pos.shape[0] >= 10:
-        dy = _norm(np.diff(pos[:, y], axis=0))
-        dx = _norm(np.diff(pos[:, x], axis=0))
-        still = stillest(pos[1:, y, 1], dy)
+    if motion and pos is not None and pos.shape[0] >= 10:
+        sy, hy = ctx.ground_motion(y)
+        sx, _ = ctx.ground_motion(x)
+        dy, dx = _norm(sy), _norm(sx)
+        still = stillest(hy[1:], dy)
         floor = 1e-9 * max(ctx.size, 1e-12)
         my, mx = float(np.median(dy[still])), float(np.median(dx[still]))
         if mx > STILL_RATIO * my + floor:
             why.append(f"moves {mx / max(my, floor):.0f} times as much as {ctx.names[y]} while that joint is still")
     return why
-
-
-def stillest(height, step):
-    """Frames where a joint supports: the stillest 30 % of those in the lower half of its
-    height range (indices into ``step``)."""
-    low = np.flatnonzero(height <= np.median(height))
-    if not len(low):
-        low = np.arange(len(step))
-    k = max(1, int(STILL_FRACTION * len(step)))
-    return low[np.argsort(step[low], kind="stable")[:k]]
 
 
 def trim_nubs(ctx, legs, forward):
@@ -121,6 +119,13 @@ def trim_nubs(ctx, legs, forward):
         lv = np.cross([0.0, 1.0, 0.0], forward)
         n = float(np.linalg.norm(lv))
         left = lv / n if n > 0 else None
+    # The joints that may stand on the ground: a leaf already known not to be a toe tip
+    # from its shape alone is none of them.
+    ground = [[j for j in stance_candidates([legs[f].chain])[0]
+               if j != legs[f].chain[-1] or not leaf_evidence(ctx, legs[f].chain, left, motion=False)]
+              for f in FEET]
+    ctx.read_ground(ground, [legs[f].chain[0] for f in FORE], [legs[f].chain[0] for f in HIND],
+                    [legs[f].chain for f in FEET])
     for pair in (("LF", "RF"), ("LH", "RH")):
         # Again on the new leaf: an exporter's leaf bone below a nub (Blender gives the
         # zero-length End Site a length) is dropped first, then the nub itself.
@@ -190,6 +195,9 @@ def trim_flat_nubs(ctx, legs):
     :func:`leaf_evidence`, its parent taken as the nearest other joint of its leg) gives
     way to that joint, in pairs.  ``legs``: foot -> {generic role: joint, "_joints": [...]}."""
     pos = ctx.positions
+    low = {f: [j for j in legs[f]["_joints"] if j not in (legs[f]["root"], legs[f]["mid"])] for f in FEET}
+    ctx.read_ground([low[f] for f in FEET], [legs[f]["root"] for f in FORE], [legs[f]["root"] for f in HIND],
+                    [legs[f]["_joints"] for f in FEET])
     for pair in (("LF", "RF"), ("LH", "RH")):
         reasons, parent = {}, {}
         for f in pair:

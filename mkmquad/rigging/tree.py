@@ -9,6 +9,7 @@ import numpy as np
 from mkmquad.core.geometry import sample_frames
 from mkmquad.core.kinematics import rest_positions
 from mkmquad.errors import RigError
+from mkmquad.rigging.belt import forward_axis, ground_steps, stillest
 from mkmquad.rigging.names import parse_joint_name
 from mkmquad.rigging.nubs import horselink_weights
 
@@ -42,34 +43,18 @@ def _reference_pose(skeleton, positions):
     return rest_positions(skeleton)
 
 
-def _in_ground_frame(p):
-    """Positions ``(F, J, 3)`` seen from the ground: minus ``g t``, ``g`` the ground's velocity.
-
-    Two readings of a clip: the ground is still and the body travels (``g = 0``), or the
-    body stays in place and the ground moves under it as a belt (game cycles, treadmill
-    captures), ``g = m`` the median step of the joint lowest at each frame (metres per
-    frame).  In place when the body's mean step ``u`` (the joints' centroid) is smaller than
-    its step relative to that belt, ``|u| < |u - m|``: the feet sweep back more than the body
-    moves.  Evidence read from motion (a nub that moves while its parent stays) is then the
-    same whether the body or the ground moves.  A clip that travels is read as it is: its
-    lowest joint is not always a supporting foot (a rig's nub can swing under the floor).
-    """
-    n = p.shape[0]
-    if n < 2:
-        return p
-    h = np.where(np.isnan(p[:-1, :, 1]), np.inf, p[:-1, :, 1])
-    low = np.argmin(h, axis=1)                                     # (F-1,)
-    rows = np.arange(n - 1)
-    step = p[rows + 1, low] - p[rows, low]                         # (F-1, 3)
-    ok = np.all(np.isfinite(step), axis=1)
-    centroid = np.nanmean(p, axis=1)                               # (F, 3)
-    if not ok.any() or not np.all(np.isfinite(centroid[[0, -1]])):
-        return p
-    m = np.median(step[ok], axis=0)
-    u = (centroid[-1] - centroid[0]) / (n - 1)
-    if not np.linalg.norm(u) < np.linalg.norm(u - m):
-        return p
-    return p - np.arange(n, dtype=np.float64)[:, None, None] * m[None, None, :]
+def _stance_motion(positions, leg, belt):
+    """How much a foot moves while it supports, the ground's step ``belt`` ((F-1, 3), or
+    None: a still ground) removed: the least, over the leg's joints ``leg``, of the median
+    step over that joint's stillest frames (:func:`mkmquad.rigging.belt.stillest`), in
+    metres per frame (0 when no joint has finite steps)."""
+    best = np.inf
+    for j in leg:
+        d = np.diff(positions[:, j], axis=0)
+        d = np.linalg.norm(d if belt is None else d - belt, axis=1)
+        if np.all(np.isfinite(d)):
+            best = min(best, float(np.median(d[stillest(positions[1:, j, 1], d)])))
+    return best if np.isfinite(best) else 0.0
 
 
 def _horizontal(v):
@@ -116,9 +101,51 @@ class _Ctx:
         else:
             self.size, self.ground, self.height = 1.0, 0.0, 1.0
             self.zero = [False] * self.n
-        if self.positions is not None:
-            self.positions = _in_ground_frame(self.positions)
+        self.belts = {}  # joint -> the ground's step under its leg (F-1, 3): :meth:`read_ground`
         self.notes = []
+
+    # -- motion seen from the ground
+    def read_ground(self, legs, fore, hind, members):
+        """Read the ground's motion under each leg from the joints of the *other* legs that
+        may stand on it (``legs``: per leg, joint indices), the body's forward axis from the
+        ``fore`` and ``hind`` leg tops.
+
+        Three readings (``docs/rig.md`` section 2): the ground still (the body travels over
+        it, the clip as it is), a belt at a constant velocity (the median over the frames
+        of :func:`mkmquad.rigging.belt.ground_steps`), or the ground frame by frame (those
+        steps).  The one in which the feet are stillest while they support holds
+        (:func:`_stance_motion`, summed over the legs).  A leg never reads the ground from
+        its own joints, so that a joint is not still merely because it gave the ground its
+        step.  ``members``: per leg, every joint whose motion is then read with that leg's
+        ground (:meth:`ground_motion`).
+        """
+        self.belts = {}
+        if self.positions is None or self.positions.shape[0] < 2 or len(legs) < 2:
+            return
+        fwd = forward_axis(self.positions, fore, hind)
+        readings = []                                   # per leg: [still, constant, per frame]
+        for f in range(len(legs)):
+            steps = ground_steps(self.positions, legs[:f] + legs[f + 1:], fwd)
+            readings.append([None, np.broadcast_to(np.median(steps, axis=0), steps.shape), steps])
+        score = [sum(_stance_motion(self.positions, legs[f], r[k]) for f, r in enumerate(readings))
+                 for k in range(3)]
+        k = int(np.argmin(score))
+        self.belts = {j: readings[f][k] for f, joints in enumerate(members) for j in joints}
+
+    def ground_motion(self, j):
+        """Joint ``j`` seen from the ground under its leg: ``(step (F-1, 3), height (F,))``.
+
+        The step is the joint's own minus the ground's (:meth:`read_ground`); the height is
+        the clip's minus the ground's median vertical step times the frame (an inclined belt
+        climbs at a constant rate; a horizontal translation leaves heights as they are).
+        """
+        p = self.positions[:, j]
+        step = np.diff(p, axis=0)
+        belt = self.belts.get(j)
+        if belt is None:
+            return step, p[:, 1]
+        rise = float(np.median(belt[:, 1]))
+        return step - belt, p[:, 1] - rise * np.arange(p.shape[0])
 
     # -- hierarchy
     def subtree(self, j):

@@ -222,6 +222,24 @@ def in_place(motion, rig, speed: float | None = None):
     return _motion_with(motion, pos), -v
 
 
+def pinned_root(motion, rig):
+    """The root pinned frame by frame, as some exporters and retargeting tools write clips:
+    the pelvis' horizontal position subtracted from every joint at *every* frame (not just
+    its mean travel, :func:`in_place`), so the pelvis stays above its first position and
+    the ground moves under the body at minus the pelvis' velocity, which changes within
+    every stride.  Heights are kept.
+
+    Returns
+    -------
+    motion : Motion
+    belt : ndarray, shape (F - 1, 3)
+        The ground's step at each frame (metres per frame) in the new clip.
+    """
+    p = motion.positions[:, motion.skeleton.index(rig.spine["pelvis"])]
+    shift = (p - p[0]) * np.array([1.0, 0.0, 1.0])
+    return _motion_with(motion, motion.positions - shift[:, None, :]), -np.diff(shift, axis=0)
+
+
 def single_cycle(motion, contact, frames_per_stride: int, start: int = 0):
     """One loopable stride, as clip libraries store it: frames ``[start, start + P]``
     (``P + 1`` frames, the last pose equal to the first up to the travel of one stride).

@@ -5,8 +5,10 @@ upperarm -> lowerarm -> hand).
 Truth is the generator's own role table (``SynthResult.truth["rig"]``): every sample's
 generator call is rerun without noise, and the travelling clip, its in-place variant (root
 travel removed, the stance feet sweeping back as on a treadmill), one stride of it in place
-and the clip turned to travel along X must all map to that table.  On the shared Labrador
-captures (skipped when absent) each clip and its in-place variant map alike.
+the clip turned to travel along X, and the clip and its stride with the root pinned at
+every frame (``artefacts.pinned_root``) must all map to that table; so must the clip moved
+by a random translation at every frame.  On the shared Labrador captures (skipped when
+absent) each clip, its in-place and its root-pinned variant map alike.
 """
 
 from __future__ import annotations
@@ -50,7 +52,8 @@ def _variants(res):
     per = int(np.median(np.diff(td)))
     cycle, _ = A.single_cycle(m, contact, per, start=per // 3)
     return {"travelling": m, "in place": A.in_place(m, rig)[0],
-            "single cycle in place": A.in_place(cycle, rig)[0], "along x": A.along_x(m)}
+            "single cycle in place": A.in_place(cycle, rig)[0], "along x": A.along_x(m),
+            "root pinned": A.pinned_root(m, rig)[0], "single cycle pinned": A.pinned_root(cycle, rig)[0]}
 
 
 @pytest.mark.parametrize("name", _moving_samples())
@@ -70,10 +73,43 @@ def _roles(rig):
 
 
 REAL_FILES = sorted(REAL.glob("*.bvh")) if REAL.is_dir() else []
-#: the one clip whose in-place variant still maps differently (reported): its lowest joint is
-#: a swinging nub (Bip01_*_Finger0Nub, Bip01_*_Toe0Nub) in most frames, so the median step
-#: of the lowest joint is not the belt's, and Bip01_*_Toe0Nub is kept as the hind extremity
-REAL_MISS = {"dog_quad_walkrun_007"}
+
+
+@pytest.mark.parametrize("name", _moving_samples()[::3])
+def test_any_translation_per_frame_maps_alike(name):
+    """Every joint moved by the same random walk, a different translation at every frame
+    (steps of 0.3 leg lengths, larger than any foot's): the ground's motion is read from
+    the joints relative to each other, so the mapping does not change."""
+    exp = json.loads((SAMPLES / f"{name}.expected.json").read_text())
+    m = _synth(exp).motion
+    rig = map_quadruped(m.skeleton, m.positions)
+    chain = m.positions[:, list(rig.leg_chain("LF"))]
+    leg = float(np.linalg.norm(np.diff(chain, axis=1), axis=-1).sum(axis=1).mean())
+    walk = np.cumsum(np.random.default_rng(7).normal(0.0, 0.3 * leg, (m.n_frames, 3)), axis=0)
+    walk[:, 1] = 0.0
+    moved = m.positions + walk[:, None, :]
+    assert _roles(map_quadruped(m.skeleton, moved)) == _roles(rig)
+
+
+def _real_variants(m, rig):
+    """The pelvis' mean horizontal travel removed (a treadmill: the ground moves back at a
+    constant velocity), and its horizontal position removed at every frame (the root
+    pinned: the ground moves at minus the pelvis' velocity)."""
+    from mkmquad.core.motion import Motion
+    pelvis = m.positions[:, m.skeleton.index(rig.spine["pelvis"])]
+    t = np.arange(m.n_frames) / m.fps
+    travel = (pelvis[-1] - pelvis[0]) / t[-1] * t[:, None] * np.array([1.0, 0.0, 1.0])
+    return {"in place": Motion(m.skeleton, m.fps, m.positions - travel[:, None, :]),
+            "root pinned": A.pinned_root(m, rig)[0]}
+
+
+def _real(path):
+    from mkmquad.formats import load_motion
+    from mkmquad.rigging import load_role_map
+    m = load_motion(path)
+    rig = map_quadruped(m.skeleton, m.positions)
+    assert _roles(rig) == _roles(map_quadruped(m.skeleton, m.positions, load_role_map(LABRADOR_MAP)))
+    return m, rig
 
 
 @pytest.mark.skipif(not REAL_FILES, reason=f"no real captures at {REAL}")
@@ -82,16 +118,17 @@ def test_real_clips_map_alike_with_the_root_travel_removed(path):
     """The pelvis' mean horizontal travel removed (a treadmill: the ground moves back at a
     constant velocity), as ``mkmquad.synth.artefacts.in_place`` does; the travelling clip
     maps as docs/rig.md argues (``tests/data/rigs/labrador_real.toml``)."""
-    from mkmquad.core.motion import Motion
-    from mkmquad.formats import load_motion
-    from mkmquad.rigging import load_role_map
-    m = load_motion(path)
-    rig = map_quadruped(m.skeleton, m.positions)
-    assert _roles(rig) == _roles(map_quadruped(m.skeleton, m.positions, load_role_map(LABRADOR_MAP)))
-    if path.stem in REAL_MISS:
-        pytest.xfail("known miss: the lowest joint is a swinging nub in most frames, the belt estimate is off")
-    pelvis = m.positions[:, m.skeleton.index(rig.spine["pelvis"])]
-    t = np.arange(m.n_frames) / m.fps
-    travel = (pelvis[-1] - pelvis[0]) / t[-1] * t[:, None] * np.array([1.0, 0.0, 1.0])
-    still = Motion(m.skeleton, m.fps, m.positions - travel[:, None, :])
-    assert _roles(map_quadruped(still.skeleton, still.positions)) == _roles(rig)
+    m, rig = _real(path)
+    v = _real_variants(m, rig)["in place"]
+    assert _roles(map_quadruped(v.skeleton, v.positions)) == _roles(rig)
+
+
+@pytest.mark.skipif(not REAL_FILES, reason=f"no real captures at {REAL}")
+@pytest.mark.parametrize("path", REAL_FILES, ids=lambda p: p.stem)
+def test_real_clips_map_alike_with_the_root_pinned(path):
+    """The pelvis' horizontal position removed at every frame (``artefacts.pinned_root``):
+    the ground moves under the body at minus the pelvis' velocity, which changes within every
+    stride and from the walk to the run."""
+    m, rig = _real(path)
+    v = _real_variants(m, rig)["root pinned"]
+    assert _roles(map_quadruped(v.skeleton, v.positions)) == _roles(rig)
