@@ -116,7 +116,7 @@ def test_resampled_conditions_include_single_frame_supports(results):
 
 
 @pytest.mark.parametrize("name", _names())
-def test_synth_at_24_fps(results, name):
+def test_synth_at_24_fps(results, name, request):
     s = results[name]
     r = s["scores"].get(BENCH.SYNTH)
     if r is None:
@@ -124,7 +124,9 @@ def test_synth_at_24_fps(results, name):
         assert s["expected"]["gait"] in ("half_bound", "bound", "rotary_gallop", "transverse_gallop"), name
         pytest.skip(f"the generator refuses {name} at {BENCH.SYNTH_FPS} fps")
     if s["expected"].get("noise"):
-        pytest.skip("noisy sample: its own noise at 24 fps is outside the must-show conditions")
+        # a known miss, run so that a fix shows (strict): RF F1 0.947 on dog_walk_noise
+        request.applymarker(pytest.mark.xfail(strict=True, reason="noisy sample: its own noise at 24 fps "
+                                              "(outside the must-show conditions) costs one foot's F1 < 0.95"))
     assert np.all(r["ours"]["f1"] >= 0.95), (name, r["ours"]["f1"])
     assert r["ours"]["timing_median"] <= 1.0, (name, r["ours"]["timing_median"])
 

@@ -58,12 +58,14 @@ def _variant(kind, motion, rig, truth):
 
 @pytest.mark.parametrize("kind", ["single cycle", "single cycle in place", "in place", "along x", "mm"])
 @pytest.mark.parametrize("name", _moving_samples())
-def test_variant_is_classified_as_its_source(tmp_path, name, kind):
+def test_variant_is_classified_as_its_source(tmp_path, name, kind, request):
     from mkmquad.commands import gait
     from mkmquad.formats import save_motion
     exp = json.loads((SAMPLES / f"{name}.expected.json").read_text())
     if float(exp.get("turn") or 0.0) and kind != "along x" and kind != "mm":
-        pytest.skip("a turning path is no loop (its heading changes) and has no single belt velocity")
+        # a known miss, run so that a fix shows (strict): the variants come out `unknown`
+        request.applymarker(pytest.mark.xfail(strict=True, reason="a turning path is no loop (its heading "
+                                              "changes) and has no single belt velocity: `unknown`"))
     out = BENCH.synth_at({**exp, "noise": 0.0}, 60.0)
     assert out is not None
     motion, rig, truth = out

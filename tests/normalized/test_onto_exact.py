@@ -4,10 +4,14 @@ joints no role maps), stance feet still and never under the ground.
 
 Sources and targets are synth gaits (exact supports) on different rigs: the plain synth
 skeleton and 3ds Max Biped-style variants (clavicles on the neck, HorseLink hind legs,
-nubs, armour, twist and footstep joints, a second tail chain), scaled.
+nubs, armour, twist and footstep joints, a second tail chain), scaled; and the shared real
+Labrador captures (skipped when absent) in place and with the root pinned, onto the
+Labrador rig twice the size in place.
 """
 
 from __future__ import annotations
+
+import pathlib
 
 import numpy as np
 import pytest
@@ -109,3 +113,78 @@ def test_onto_a_rig_with_twist_joints_in_its_legs(walk):
     nm = encode(walk.motion, rig, supports_for(walk.motion, walk.contact))
     target = biped_variant(synthesize("horse", "trot", strides=1), style="biped", twist_in_chain=True).motion
     check_onto(nm, target)
+
+
+# --------------------------------------------------------------------------- real captures
+
+REAL = pathlib.Path(__file__).resolve().parents[2].parent / "shared" / "data" / "real" / "labrador"
+REAL_FILES = sorted(REAL.glob("*.bvh")) if REAL.is_dir() else []
+needs_real = pytest.mark.skipif(not REAL_FILES, reason=f"no real captures at {REAL} (the shared Labrador "
+                                                        "captures are not here)")
+
+
+def _roles(rig):
+    d = rig.to_dict()
+    return d["spine"], d["legs"]
+
+
+@pytest.fixture(scope="module")
+def labrador_target():
+    """The Labrador rig twice the size, in place: the idle clip's first 60 frames scaled by 2,
+    the pelvis' mean travel removed; it must map as the clip that travels."""
+    from mkmquad.formats import load_motion
+    from mkmquad.synth import artefacts as A
+    idle = next((f for f in REAL_FILES if "idle" in f.name), REAL_FILES[0])
+    big = scaled(load_motion(idle).frames(0, 60), 2.0)
+    target = A.in_place(big, map_quadruped(big.skeleton, big.positions))[0]
+    assert _roles(map_quadruped(target.skeleton, target.positions)) == _roles(
+        map_quadruped(big.skeleton, big.positions))
+    return target
+
+
+@needs_real
+@pytest.mark.parametrize("kind", ["in place", "root pinned"])
+@pytest.mark.parametrize("path", REAL_FILES, ids=lambda p: p.stem)
+def test_labrador_variants_onto_a_labrador_twice_the_size_in_place(labrador_target, path, kind):
+    """A real clip in place (its travel rebuilt from the belt, as ``encode --root-motion``
+    does) or with its root pinned at every frame, encoded with the supports detected on it,
+    decoded onto the in-place Labrador twice the size: exactly the target's joints and
+    hierarchy, every bone at the target's length to 1e-9 leg length, stance feet still
+    within 1 mm and never under the ground (``check_onto``)."""
+    from mkmquad.analysis.cycles import with_root_motion
+    from mkmquad.analysis.detection import DetectionSettings, detect_with
+    from mkmquad.formats import load_motion
+    from mkmquad.synth import artefacts as A
+    m = load_motion(path)
+    rig = map_quadruped(m.skeleton, m.positions)
+    v = A.in_place(m, rig)[0] if kind == "in place" else A.pinned_root(m, rig)[0]
+    assert _roles(map_quadruped(v.skeleton, v.positions)) == _roles(rig)
+    sup, _ = detect_with(v, rig, DetectionSettings())
+    if kind == "in place" and (sup.thresholds or {}).get("in_place"):
+        v = with_root_motion(v, sup.thresholds["belt_velocity"])
+        sup, _ = detect_with(v, rig, DetectionSettings())
+    check_onto(encode(v, rig, sup), labrador_target)
+
+
+@needs_real
+def test_cli_onto_an_in_place_labrador_writes_exactly_its_joints(labrador_target, tmp_path, run_cli):
+    """``encode --root-motion`` of a real clip in place, then ``decode --onto`` the in-place
+    Labrador twice the size, through the files: the written BVH has the target's joints,
+    hierarchy and End Sites, and its bones the target's lengths to the written precision."""
+    from mkmquad.formats import load_motion, save_motion
+    from mkmquad.synth import artefacts as A
+    path = next((f for f in REAL_FILES if "walkrun_007" in f.name), REAL_FILES[0])
+    m = load_motion(path)
+    src, target = tmp_path / "in_place.bvh", tmp_path / "big_in_place.bvh"
+    save_motion(A.in_place(m, map_quadruped(m.skeleton, m.positions))[0], src, units="cm", precision=6)
+    save_motion(labrador_target, target, units="cm", precision=9)
+    assert run_cli("encode", src, "--root-motion", "-o", tmp_path / "w.s4d").exit_code == 0
+    r = run_cli("decode", tmp_path / "w.s4d", "--onto", target, "-o", tmp_path / "out.bvh")
+    assert r.exit_code == 0, r.stderr
+    t, out = load_motion(target), load_motion(tmp_path / "out.bvh", units="m")
+    assert out.names == t.names and list(out.skeleton.parents) == list(t.skeleton.parents)
+    par = np.asarray(t.skeleton.parents)
+    kids = np.flatnonzero(par >= 0)
+    lt = np.median(np.linalg.norm(t.positions[:, kids] - t.positions[:, par[kids]], axis=-1), axis=0)
+    lo = np.linalg.norm(out.positions[:, kids] - out.positions[:, par[kids]], axis=-1)
+    assert np.abs(lo - lt).max() < 1e-6
