@@ -17,11 +17,17 @@ def run(input, *, frames=None, height=None, speed=None, ground=None, min_phase=N
 
     with naming(input):
         inp = load_gait_input(input, units=units, up=up, fps=fps, joints=joints, role_map=role_map, take=take,
-                              cyclic=frames is None,
+                              cyclic=True,
                               detection=DetectionSettings(height, speed, ground, min_phase, min_gap, pattern,
                                                           contact_levels))
-        frames = check_frames(frames, inp.supports.n_frames)
-        report = analyse(inp.supports, inp.root, inp.hip_height, frames=frames)
+        clip = getattr(inp, "clip_supports", inp.supports)
+        frames = check_frames(frames, clip.n_frames)
+        window = frames
+        if frames is not None and inp.cycle is not None:
+            # a window of a loop: the same frames of the middle copy of the repeated clip
+            off = int(inp.cycle["offset"])
+            window = (frames[0] + off, frames[1] + off)
+        report = analyse(inp.supports, inp.root, inp.hip_height, frames=window, loop=inp.cycle is not None)
     doc = {"file": input, "input": inp.kind, "pattern": inp.pattern,
            "ground_height": float(inp.supports.ground_height),
            "thresholds": dict(inp.supports.thresholds or {}), **report.to_dict(),
@@ -33,18 +39,21 @@ def run(input, *, frames=None, height=None, speed=None, ground=None, min_phase=N
     if doc["cyclic"]:
         _untile(doc, inp.cycle)
         # supports as detect-supports finds them on the clip (the analysis saw the tiled clip)
-        clip = inp.clip_supports
         doc["feet"] = clip.feet_dict()
         doc["thresholds"] = dict(clip.thresholds or {})
         doc["ground_height"] = float(clip.ground_height)
+        if frames is not None:
+            doc["frames"] = list(frames)
+            doc["n_frames"] = doc["n_frames_analysed"] = frames[1] - frames[0]
     if inp.rest is not None:
         _mark_rest(doc, inp.rest)
-    return CommandResult(doc, (), text_report(input, inp, report), list(inp.warnings))
+    return CommandResult(doc, (), text_report(input, inp, doc, report), list(inp.warnings))
 
 
 def _untile(doc, cycle) -> None:
-    """A one-cycle clip analysed repeated (``cycle``: frames, offset, copies): its segments and
-    strides in the clip's own frames, clipped to it; those outside the middle copy dropped."""
+    """A one-cycle clip analysed repeated (``cycle``: frames, offset, copies): its segments,
+    strides and support states in the clip's own frames, clipped to it; those outside the
+    middle copy dropped."""
     n, off = int(cycle["frames"]), int(cycle["offset"])
 
     def clip(items):
@@ -59,11 +68,23 @@ def _untile(doc, cycle) -> None:
     doc["n_frames_analysed"] = doc.get("n_frames")
     doc["n_frames"] = n
     doc["cycle"] = dict(cycle)
-    strides = clip(doc.get("strides", []))
-    # a stride of the loop: the one that starts in the middle copy (the cycle holds one)
-    whole = [s for s in doc.get("strides", []) if off <= s["start"] < off + n - 1]
-    doc["strides"] = whole or strides
-    doc["segments"] = clip(doc.get("segments", []))
+    every = doc.get("strides", [])
+    # the strides of the loop: those that start in the middle copy (a one-stride cycle holds one)
+    kept = [i for i, s in enumerate(every) if off <= s["start"] < off + n - 1]
+    if not kept:
+        kept = [i for i, s in enumerate(every) if s["end"] - off > 0 and s["start"] - off < n - 1]
+    doc["strides"] = clip([every[i] for i in kept])
+    new = {i: k for k, i in enumerate(kept)}
+    segments = clip(doc.get("segments", []))
+    for seg in segments:
+        # indices into the strides kept; a segment counts the loop's strides, not the copies'
+        if seg.get("strides"):
+            seg["strides"] = [new[i] for i in seg["strides"] if i in new]
+            seg["n_strides"] = len(seg["strides"])
+    doc["segments"] = segments
+    fps = float(doc.get("fps") or 1.0)
+    doc["support_states"] = [{**r, "duration": (r["end"] - r["start"]) / fps}
+                             for r in clip(doc.get("support_states", []))]
 
 
 def _mark_rest(doc, rest) -> None:
@@ -116,30 +137,35 @@ def _fmt(x, spec=".2f", none="-"):
     return none if x is None else format(x, spec)
 
 
-def text_report(path, inp, report) -> list:
+def text_report(path, inp, doc, report) -> list:
+    """The text of ``mkmquad gait``: from the JSON document ``doc`` (the clip's own frames,
+    also for a loop analysed repeated) and the automata of ``report``."""
     from mkmquad.core.automaton import state_label
-    sup = inp.supports
-    lines = []
-    thr = sup.thresholds or {}
+    thr = doc.get("thresholds") or {}
+    fps = float(doc["fps"])
     src = "stored supports" if inp.kind == "s4d" else (
         f"supports detected (h < {_fmt(thr.get('height'), '.3f')} m, v < {_fmt(thr.get('speed'))} m/s"
         f"{', proposed' if thr.get('auto') else ''})")
-    lines.append(f"{path}: {sup.n_frames} frames at {sup.fps:g} fps; {src}"
-                 + (f"; {inp.pattern}" if inp.pattern else ""))
-    if report.frames:
-        lines.append(f"window: frames [{report.frames[0]}, {report.frames[1]})")
-    sp = report.speed
-    lines.append(f"gait: {report.gait}" + (f", {sp:.2f} m/s" if sp is not None else "")
-                 + (f" (hip height {report.hip_height:.2f} m)" if report.hip_height else ""))
-    lines.append(f"{len(report.strides)} strides, {len(report.states)} support-state runs")
+    n_clip = int(doc["cycle"]["frames"]) if doc.get("cycle") else int(doc["n_frames"])
+    if not doc.get("cycle") and doc.get("frames"):
+        n_clip = inp.supports.n_frames
+    lines = [f"{path}: {n_clip} frames at {fps:g} fps; {src}" + (f"; {inp.pattern}" if inp.pattern else "")
+             + ("; one loop (analysed repeated)" if doc.get("cycle") else "")]
+    if doc.get("frames"):
+        lines.append(f"window: frames [{doc['frames'][0]}, {doc['frames'][1]})")
+    sp, hip = doc.get("speed"), doc.get("hip_height")
+    lines.append(f"gait: {doc['gait']}" + (f", {sp:.2f} m/s" if sp is not None else "")
+                 + (f" (hip height {hip:.2f} m)" if hip else ""))
+    lines.append(f"{len(doc['strides'])} strides, {len(doc['support_states'])} support-state runs")
     lines.append("segments:")
-    for s in report.segments:
-        duty = " ".join(f"{f} {s.duty_factor[f]:.2f}" for f in s.duty_factor)
-        lines.append(f"  [{s.start}, {s.end})  {s.start / sup.fps:.2f}-{s.end / sup.fps:.2f} s  {s.gait:<17} "
-                     f"speed {_fmt(s.speed)} m/s  Fr {_fmt(s.froude)}  strides {s.n_strides}  "
-                     f"period {_fmt(s.period)} s  duty {duty}  diagonality {_fmt(s.diagonality)}  "
-                     f"lags fore {_fmt(s.fore_lag)} hind {_fmt(s.hind_lag)} pair {_fmt(s.pair_lag)}")
-        lines.append(f"      {s.reason}")
+    for s in doc["segments"]:
+        duty = " ".join(f"{f} {x:.2f}" for f, x in s["duty_factor"].items())
+        lines.append(f"  [{s['start']}, {s['end']})  {s['start'] / fps:.2f}-{s['end'] / fps:.2f} s  "
+                     f"{s['gait']:<17} speed {_fmt(s['speed'])} m/s  Fr {_fmt(s['froude'])}  "
+                     f"strides {s['n_strides']}  period {_fmt(s['period'])} s  duty {duty}  "
+                     f"diagonality {_fmt(s['diagonality'])}  lags fore {_fmt(s['fore_lag'])} "
+                     f"hind {_fmt(s['hind_lag'])} pair {_fmt(s['pair_lag'])}")
+        lines.append(f"      {s['reason']}")
     for g, a in report.automata.items():
         cyc = " -> ".join(f"{state_label(st)} {d * 1000:.0f} ms" for st, d in zip(a.cycle, a.durations))
         lines.append(f"automaton {g} ({a.support}/{a.n_strides} strides): {cyc} -> (again)")

@@ -135,3 +135,40 @@ def test_labrador_windows_equal_to_segments(path):
     for seg in whole.segments:
         win = analyse(inp.supports, inp.root, inp.hip_height, frames=(seg.start, seg.end)).segments[0]
         _same(seg, win)
+
+
+@pytest.mark.parametrize("name", ["dog_trot", "horse_canter", "dog_walk"])
+def test_a_window_of_a_one_stride_loop_agrees_with_the_loop(name, tmp_path):
+    """A one-cycle clip is analysed repeated; its windows too (in the middle copy), so a
+    window equal to a segment gets that segment's gait, speed and duty factors, and the text
+    speaks of the clip's own frames."""
+    import json
+
+    from bench import supports_accuracy as BENCH
+    from mkmquad.commands import gait
+    from mkmquad.formats import bvh
+    from mkmquad.synth import artefacts as A
+    exp = json.loads((ROOT / "sample_motions" / f"{name}.expected.json").read_text())
+    motion, rig, truth = BENCH.synth_at({**exp, "noise": 0.0}, 60.0)
+    td = np.flatnonzero(np.diff(truth[:, 2].astype(int)) == 1) + 1
+    per = int(np.median(np.diff(td)))
+    path = tmp_path / f"{name}_cycle.bvh"
+    bvh.write(A.single_cycle(motion, truth, per, start=per // 3)[0], path)
+    whole = gait.run(str(path)).document
+    assert whole["cyclic"] and whole["gait"] == exp["gait"]
+    n = whole["n_frames"]
+    for seg in whole["segments"]:
+        res = gait.run(str(path), frames=(seg["start"], seg["end"]))
+        doc = res.document
+        assert doc["frames"] == [seg["start"], seg["end"]] and len(doc["segments"]) == 1
+        win = doc["segments"][0]
+        assert (win["start"], win["end"]) == (seg["start"], seg["end"])
+        assert win["gait"] == seg["gait"] and win["n_strides"] == seg["n_strides"]
+        assert win["speed"] == pytest.approx(seg["speed"], rel=1e-6)
+        for f, x in seg["duty_factor"].items():
+            assert win["duty_factor"][f] == pytest.approx(x, abs=0.01)
+        assert res.summary[0].split(": ")[1].startswith(f"{n} frames")
+    # every frame of the text and JSON is the clip's own
+    for item in whole["segments"] + whole["strides"] + whole["support_states"]:
+        assert 0 <= item["start"] < item["end"] <= n
+    assert all(i < len(whole["strides"]) for seg in whole["segments"] for i in seg["strides"])

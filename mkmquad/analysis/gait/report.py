@@ -273,7 +273,7 @@ def _automata(segments, strides) -> dict:
     return automata
 
 
-def analyse(supports, root_positions=None, hip_height=None, *, frames=None,
+def analyse(supports, root_positions=None, hip_height=None, *, frames=None, loop: bool = False,
             bands: GaitBands = DEFAULT_BANDS) -> GaitReport:
     """Gait analysis of a motion from its support phases.
 
@@ -293,6 +293,9 @@ def analyse(supports, root_positions=None, hip_height=None, *, frames=None,
         the run label that at least two thirds of them carry, else ``unknown``. A window
         equal to a segment of the whole-motion analysis gets that segment's gait, speed and
         duty factors.
+    loop : bool
+        The motion is a loop repeated (a one-cycle clip analysed tiled, ``docs/gait.md``):
+        a window's strides are those that *start* inside it (the loop carries them on).
     bands : GaitBands
         Classification bands (``docs/gait.md``).
 
@@ -342,7 +345,7 @@ def analyse(supports, root_positions=None, hip_height=None, *, frames=None,
     else:
         a, b = window
         seq = SupportSequence.from_contact(c_all[a:b], fps, a)
-        strides = [s for s in strides if a <= s.start and s.end <= b]
+        strides = [s for s in strides if a <= s.start < b and (loop or s.end <= b)]
         segments = [_window_segment(c_all, strides, a, b, fps, root_all, hip_height, bands)]
     automata = _automata(segments, strides)
     nf = nf_all if window is None else window[1] - window[0]
