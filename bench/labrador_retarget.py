@@ -7,6 +7,12 @@ about), then decoding onto the idle clip's first 60 frames scaled by 2: the larg
 any target bone (metres and x leg length), the largest extremity slide within a support
 phase, the lowest supporting extremity above the ground, the decode time.  The data are
 not in the repository (their README is with them).
+
+Sliding supports (``mkmquad.analysis.slides``: a paw that bears weight while it skids) are
+not pinned by decoding but reproduced: the slide columns give, over them, the decoded
+extremity's slide over the source's scaled by the leg-length ratio (1: the skid as
+captured) and the lowest sliding extremity above the ground; "max stance slide" is over the
+supports in which the foot stands still, the ones decoding pins.
 """
 
 from __future__ import annotations
@@ -26,7 +32,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default=str(ROOT.parent / "shared" / "data" / "real" / "labrador"))
     args = ap.parse_args(argv)
+    from mkmquad.analysis.slides import sliding_intervals, still_contact
     from mkmquad.analysis.supports import detect
+    from mkmquad.core.contact import phases_from_mask
     from mkmquad.core.motion import Motion
     from mkmquad.rigging import map_quadruped
     from mkmquad.core.skeleton import Skeleton
@@ -39,8 +47,9 @@ def main(argv=None):
     big = Motion(Skeleton(idle.names, idle.skeleton.parents, idle.skeleton.offsets * 2), idle.fps, idle.positions * 2)
     print(f"load average {os.getloadavg()[0]:.1f}")
     print("| clip | frames | LF extremity | LH ankle / phalanx / extremity | max bone error (m, x L) | "
-          "max stance slide (mm) | lowest stance extremity above ground (mm) | decode s |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+          "max stance slide (mm) | lowest stance extremity above ground (mm) | sliding supports | "
+          "their slide decoded / source x scale | lowest sliding extremity above ground (mm) | decode s |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     morph = None
     for path in files:
         m = load_motion(path)
@@ -56,15 +65,26 @@ def main(argv=None):
         rest = np.median(np.linalg.norm(big.positions[:, kids] - big.positions[:, par[kids]], axis=-1), axis=0)
         err = float(np.abs(np.linalg.norm(pos[:, kids] - pos[:, par[kids]], axis=-1) - rest).max())
         slide, low = 0.0, np.inf
-        for foot in FEET:
+        pinned = still_contact(nm.supports)
+        scale = morph.leg_length / nm.morphology.leg_length
+        ratios, low_sl, n_sl = [], np.inf, 0
+        for k, foot in enumerate(FEET):
             E = pos[:, skel.index(morph.roles["legs"][foot]["extremity"])]
-            for s, e in nm.supports.phases(foot):
+            Es = m.positions[:, m.skeleton.index(rig.legs[foot]["extremity"])]
+            for s, e in phases_from_mask(pinned[:, k]):
                 slide = max(slide, float(np.linalg.norm(E[s:e] - E[s], axis=-1).max()))
                 low = min(low, float(E[s:e, 1].min() - nm.ground_height))
+            for s, e, _ in sliding_intervals(nm.supports)[foot]:
+                src = float(np.linalg.norm(Es[s:e] - Es[s], axis=-1).max()) * scale
+                ratios.append(float(np.linalg.norm(E[s:e] - E[s], axis=-1).max()) / max(src, 1e-12))
+                low_sl = min(low_sl, float(E[s:e, 1].min() - nm.ground_height))
+                n_sl += 1
         lh = rig.legs["LH"]
+        rat = f"{min(ratios):.2f}-{max(ratios):.2f}" if ratios else "-"
+        lsl = f"{low_sl * 1e3:.1f}" if ratios else "-"
         print(f"| {path.stem} | {m.n_frames} | {rig.legs['LF']['extremity']} | {lh['distal']} / {lh.get('phalanx')} / "
               f"{lh['extremity']} | {err:.1e}, {err / morph.leg_length:.1e} | {slide * 1e3:.3f} | {low * 1e3:.1f} | "
-              f"{dt:.2f} |")
+              f"{n_sl} | {rat} | {lsl} | {dt:.2f} |")
 
 
 if __name__ == "__main__":

@@ -4,7 +4,8 @@ The public entry points of support detection:
 
     detect(motion, rig, ...)             the detector of :mod:`mkmquad.analysis.stance`
                                          (per-foot contact levels, tilted floor, in-place
-                                         cycles, paw roll; docs/supports.md)
+                                         cycles, paw roll; docs/supports.md) and the sliding
+                                         supports of :mod:`mkmquad.analysis.slides`
     foot_signals(motion, rig, ground)    per foot and frame: the lowest distal joint, its
                                          height above one ground, its speed (what the gait
                                          and encode commands show and use)
@@ -198,9 +199,13 @@ def foot_signals(motion, rig: QuadrupedRig, ground: float | None = None, floor=N
                        frame="belt" if floor.get("in_place") and floor.get("belt_velocity") is not None else "world")
 
 
-def detect(motion, rig: QuadrupedRig, **options) -> SupportPhases:
+def detect(motion, rig: QuadrupedRig, *, sliding: bool = True, **options) -> SupportPhases:
     """Support phases of the four feet: :func:`mkmquad.analysis.stance.detect`
-    (per-foot contact levels, tilted floor, in-place cycles, paw roll).  The options are
-    that function's (the one-floor detector it replaced: ``bench/legacy_supports.py``)."""
+    (per-foot contact levels, tilted floor, in-place cycles, paw roll), then, unless
+    ``sliding=False``, the sliding supports of :mod:`mkmquad.analysis.slides` (feet that bear
+    weight while they skid) added.  The other options are ``stance.detect``'s (the one-floor
+    detector it replaced: ``bench/legacy_supports.py``)."""
+    from mkmquad.analysis.slides import add_sliding
     from mkmquad.analysis.stance import detect as _detect
-    return _detect(motion, rig, **options)
+    found = _detect(motion, rig, **options)
+    return add_sliding(motion, rig, found) if sliding else found

@@ -10,6 +10,7 @@ OUTPUT_SUFFIXES = (".json", ".csv")
 
 def supports_document(path, motion, rig, supports, pattern) -> dict:
     """The JSON document of docs/cli.md (``n_frames fps ground_height thresholds pattern feet`` ...)."""
+    from mkmquad.analysis.slides import notices
     th = supports.thresholds or {}
     feet = supports.feet_dict()
     levels = th.get("contact_levels") or {}
@@ -29,7 +30,7 @@ def supports_document(path, motion, rig, supports, pattern) -> dict:
         "in_place": bool(th.get("in_place", False)),
         "belt_speed": float(th.get("belt_speed", 0.0)),
         "rig": rig.to_dict(),
-        "warnings": list(motion.warnings) + list(pattern.warnings),
+        "warnings": list(motion.warnings) + list(pattern.warnings) + notices(supports, path),
     }
 
 

@@ -32,6 +32,8 @@ def run(input, output, *, height=None, speed=None, ground=None, min_phase=None, 
         elif root_motion:
             warnings.append(f"{input}: --root-motion: not an in-place cycle (the root travels at "
                             f"{th.get('root_speed', 0.0):.2f} m/s); encoded as captured")
+        from mkmquad.analysis.slides import notices
+        warnings += notices(supports, input)
         conv = conversion_report(motion)
         settings = {"height": height, "speed": speed, "ground": ground, "min_phase": min_phase, "min_gap": min_gap,
                     "pattern_override": pattern, "contact_levels": contact_levels,

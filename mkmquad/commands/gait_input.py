@@ -79,7 +79,9 @@ def load_gait_input(path, *, units=None, up=None, fps=None, joints=None, role_ma
         t = np.arange(analysed.n_frames) / float(analysed.fps)
         root = root - t[:, None] * np.asarray(ath["belt_velocity"], dtype=np.float64)[None, :]
     signals = foot_signals(motion, rig, sup.ground_height, floor=sup.thresholds) if need_signals else None
-    out = GaitInput(asup, root, hip_h, pat.value, signals, "motion", list(motion.warnings) + list(pat.warnings))
+    from mkmquad.analysis.slides import notices
+    out = GaitInput(asup, root, hip_h, pat.value, signals, "motion",
+                    list(motion.warnings) + list(pat.warnings) + notices(sup, path))
     out.cycle, out.rest = cycle, rest
     out.clip_supports = sup          # detected on the clip itself (what detect-supports gives)
     return out

@@ -23,6 +23,8 @@ HINTS = {
     "pattern": "give --pattern to impose one",
     "up": "check it and pass --up if it is wrong",
     "units": "check it and pass --units if it is wrong",
+    "sliding": ("check the capture there (a paw that skids, or one the solve drags); decode keeps it on the "
+                "ground, sliding as captured"),
 }
 
 #: library parameter (``exc.option``) -> how the error line names its option

@@ -71,8 +71,15 @@ class SupportPhases:
         return float(self.contact[:, FEET.index(foot)].mean()) if self.n_frames else 0.0
 
     def feet_dict(self) -> dict:
-        """``{foot: {"phases": [[start, end], ...], "duty_factor": x}}`` (the shape of docs/cli.md)."""
-        return {f: {"phases": self.phases(f).tolist(), "duty_factor": self.duty_factor(f)} for f in FEET}
+        """``{foot: {"phases": [[start, end], ...], "duty_factor": x}}`` (the shape of docs/cli.md),
+        plus ``"sliding": [[start, end, speed], ...]`` when the thresholds record sliding
+        supports (``thresholds["sliding"]``, :mod:`mkmquad.analysis.slides`)."""
+        out = {f: {"phases": self.phases(f).tolist(), "duty_factor": self.duty_factor(f)} for f in FEET}
+        sliding = (self.thresholds or {}).get("sliding")
+        if isinstance(sliding, dict):
+            for f in FEET:
+                out[f]["sliding"] = [list(x) for x in (sliding.get("feet") or {}).get(f, [])]
+        return out
 
     @classmethod
     def from_phases(cls, feet: dict, n_frames: int, fps: float, **kw) -> "SupportPhases":

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mkmquad.core.contact import phases_from_mask
 from mkmquad.core.vocabulary import FEET, FORE, LEG_ROLES
 from mkmquad.core.kinematics import rest_positions
 from mkmquad.core.rotations import matrix_from_quat
@@ -464,6 +465,14 @@ def constrain(nm: NormalizedMotion, morph: Morphology, pos: dict) -> dict:
     n = nm.n_frames
     sup = nm.supports
     contact = sup.contact if sup is not None else np.zeros((n, 4), bool)
+    sliding = np.zeros_like(contact)
+    if sup is not None:
+        # a sliding support keeps its captured path along the floor (only its height is pinned,
+        # below): one footprint would need the leg to span more body travel than it does
+        # (docs/supports.md, "Sliding supports")
+        from mkmquad.analysis.slides import still_contact
+        still = still_contact(sup)
+        contact, sliding = still, contact & ~still
     out = {"adapted": {"bust": 0.0, "pelvis": 0.0}, "lowering": {"bust": 0.0, "pelvis": 0.0}, "footprints": {}}
     if n == 0:
         return out
@@ -476,6 +485,14 @@ def constrain(nm: NormalizedMotion, morph: Morphology, pos: dict) -> dict:
     for i, foot in enumerate(FEET):
         if info[i] is not None:
             _pin_extremity(nm, pos, role_key(foot, "extremity"), out["footprints"][foot], info[i])
+    if sliding.any():
+        # the heights of every support (the still ones already stand at theirs), so that the
+        # fades around a sliding support stop at its neighbours
+        heights: dict = {}
+        s_info, _ = _place_footprints(nm, morph, pos, src_pos, contact | sliding, heights)
+        for i, foot in enumerate(FEET):
+            if sliding[:, i].any():
+                _pin_extremity(nm, pos, role_key(foot, "extremity"), heights[foot], s_info[i], axes=(1,))
     return out
 
 
@@ -496,7 +513,7 @@ def _place_footprints(nm, morph, pos, src_pos, contact, footprints: dict):
     fp_frames = np.full((n, 4, 3), np.nan)
     info = []
     for i, foot in enumerate(FEET):
-        phases = sup.phases(foot)
+        phases = phases_from_mask(contact[:, i])
         if not len(phases):
             info.append(None)
             footprints[foot] = np.zeros((0, 3))
@@ -555,9 +572,10 @@ def _lower_girdles(nm, morph, pos, info, fp_frames) -> dict:
     return {part: float(total[part].max()) for part in total}
 
 
-def _pin_extremity(nm, pos, key, fp, info) -> None:
+def _pin_extremity(nm, pos, key, fp, info, axes=(0, 1, 2)) -> None:
     """The extremity ``key`` set to its footprint ``fp (K, 3)`` during each phase, its offset
-    fading linearly over ``PIN_BLEND_S`` before and after (in place on ``pos``)."""
+    fading linearly over ``PIN_BLEND_S`` before and after (in place on ``pos``); only the
+    coordinates ``axes`` (``(1,)``: the height alone, for a sliding support)."""
     phases, pid, prev, nxt = info
     n = nm.n_frames
     blend = max(1, int(round(PIN_BLEND_S * nm.fps)))
@@ -575,8 +593,10 @@ def _pin_extremity(nm, pos, key, fp, info) -> None:
     rn = np.where(has_next, np.clip(1.0 - (ns - t) / (wn + 1.0), 0.0, 1.0), 0.0)
     dprev = fp[np.clip(prev, 0, len(phases) - 1)] - E[np.clip(pe - 1, 0, n - 1)]
     dnext = fp[np.clip(nxt, 0, len(phases) - 1)] - E[np.clip(ns, 0, n - 1)]
-    newE = E + (rp[:, None] * dprev + rn[:, None] * dnext)
-    newE[inside] = fp[pid[inside]]
+    sel = np.zeros(3, dtype=bool)
+    sel[list(axes)] = True
+    newE = E + (rp[:, None] * dprev + rn[:, None] * dnext) * sel
+    newE[inside] = np.where(sel, fp[pid[inside]], E[inside])
     pos[key] = newE
 
 

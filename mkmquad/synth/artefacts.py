@@ -265,3 +265,70 @@ def all_together(motion, rig, contact, seed: int = 0):
     m = soft_tissue(m, rig, seed=seed)
     m = tilt_floor(m)
     return m, off
+
+
+#: braking skid: the paw slides forward at this fraction of the body's horizontal velocity
+SKID_FRACTION = 0.5
+
+
+def braking_skid(motion, rig, contact, foot: str = "RF", fraction: float = SKID_FRACTION, every: int = 1):
+    """A braking paw that the floor does not stop: during its supports the foot's joints
+    (``distal`` and below) slide forward along the floor at ``fraction`` of the body's
+    horizontal velocity (the pelvis'), never still, so that the body still passes over the
+    paw (relative to it the paw moves backwards, as a supporting foot does); their heights
+    are left as they are (the paw stays on the floor, level).  During the swing that follows,
+    the displacement keeps growing at the slide velocity while it fades out by the smooth
+    step ``(1 - s)^2 (1 + 2 s)`` of swing progress ``s`` (no stop at lift-off, no jump), so the
+    next touchdown lands where the source's does.
+
+    Parameters
+    ----------
+    motion : Motion
+    rig : QuadrupedRig
+    contact : ndarray of bool, shape (F, 4)
+        The truth (unchanged: a skidding paw bears weight, it is in support).
+    foot : str
+        The foot that skids (``LF RF LH RH``).
+    fraction : float
+        Slide velocity over the body's, in ``(0, 1)``.
+    every : int
+        Every ``every``-th support of the foot skids (1: all of them), counting from its
+        first; the others stay planted.
+
+    Returns
+    -------
+    motion : Motion
+    skids : ndarray of bool, shape (F,)
+        The frames of the foot's supports that skid (the truth of its sliding supports).
+    """
+    from mkmquad.core.contact import phases_from_mask
+    if foot not in FEET:
+        raise ValidationError(f"braking_skid: expected a foot among {' '.join(FEET)}, got {foot!r}")
+    if not 0.0 < float(fraction) < 1.0 or int(every) < 1:
+        raise ValidationError(f"braking_skid: expected 0 < fraction < 1 and every >= 1, got {fraction}, {every}")
+    k = FEET.index(foot)
+    n, fps = motion.n_frames, float(motion.fps)
+    root = motion.positions[:, motion.skeleton.index(rig.spine["pelvis"])]
+    vel = np.gradient(root, 1.0 / fps, axis=0) if n > 1 else np.zeros_like(root)
+    vel[:, 1] = 0.0
+    c = np.asarray(contact, dtype=bool)[:, k]
+    ph = phases_from_mask(c)
+    disp = np.zeros((n, 3))
+    skids = np.zeros(n, dtype=bool)
+    for i, (s, e) in enumerate(ph):
+        if i % int(every):
+            continue
+        skids[s:e] = True
+        # the paw's displacement from where it landed: the integral of fraction * body velocity
+        steps = float(fraction) * vel[s:e] / fps
+        d = np.concatenate([np.zeros((1, 3)), np.cumsum(steps[:-1], axis=0)])
+        disp[s:e] = d
+        nxt = ph[i + 1][0] if i + 1 < len(ph) else n
+        if nxt > e:
+            sw = (np.arange(e, nxt) - e + 1.0) / (nxt - e + 1.0)
+            carry = d[-1] + steps[-1] * (np.arange(e, nxt) - e + 1.0)[:, None]
+            disp[e:nxt] = ((1.0 - sw) ** 2 * (1.0 + 2.0 * sw))[:, None] * carry
+    pos = motion.positions.copy()
+    sel = foot_joints(motion, rig)[k]
+    pos[:, sel] += disp[:, None, :]
+    return _motion_with(motion, pos), skids

@@ -6,9 +6,14 @@ tests assert what the motion itself proves and what the literature bounds:
 
 * a paw still and low is in support: during every detected phase the paw's stillest joint
   moves far slower than the same foot in swing;
-* every foot lands once per stride in the strides classified as steady symmetrical gaits;
+* every foot lands once per stride, in every stride of the locomotion clips, sliding
+  supports (a paw that skids while it bears weight, ``mkmquad.analysis.slides``) included:
+  between two landings of a foot the other feet complete one stride; where they complete
+  two, the motion itself must show that the foot never came down in between;
+* the braking fore paw of ``dog_quad_walkrun_001`` (frames ~744-832) skids: its three strides
+  there have sliding supports;
 * duty factors per foot within the published range for the gait found (docs/gait.md,
-  "Duty factors of dogs");
+  "Duty factors of dogs") on the steady strides;
 * one locomotion pattern for all clips of the dog.
 
 The rig is mapped automatically, as a user's command does; a test holds that the automatic
@@ -86,7 +91,78 @@ def test_stances_are_where_the_paws_are_still(analysed):
             assert np.median(speed[c, k]) < 0.2 * np.median(speed[~c, k]), (name, k)
 
 
-def test_each_foot_lands_once_per_steady_stride_and_duty_factors_are_in_range(analysed):
+def _landings(contact):
+    """Per foot, the frames where it lands (False -> True)."""
+    c = np.asarray(contact, bool)
+    return [np.flatnonzero(c[1:, k] & ~c[:-1, k]) + 1 for k in range(4)]
+
+
+def _comes_down(motion, rig, sup, k, a, b) -> bool:
+    """Does foot ``k`` come down to its contact level in frames ``[a, b)``: a distal joint
+    below ``h`` moving vertically slower than ``v`` (the detector's thresholds) for at least
+    max(min_phase, 2) frames in a row (rules 2, 3 and 6 of mkmquad.analysis.slides)?"""
+    from mkmquad.analysis.supports import distal_joints, height_above_floor
+    th = sup.thresholds
+    p = motion.positions[:, distal_joints(motion, rig)[k]]                 # (F, 3, 3)
+    hj = height_above_floor(p, th["floor_slope"], th["contact_levels"][FEET[k]])
+    vy = np.abs(np.gradient(p[..., 1], 1.0 / motion.fps, axis=0))
+    down = ((hj < th["height"]) & (vy < th["speed"])).any(axis=1)[a:b]
+    need = max(int(th["min_phase_frames"]), 2)
+    run = np.convolve(down.astype(int), np.ones(need, int), mode="valid")
+    return bool(run.size and run.max() >= need)
+
+
+FEET = ("LF", "RF", "LH", "RH")
+
+
+def test_each_foot_lands_once_per_stride_of_the_locomotion_clips(analysed):
+    # every stride of the walk, trot and run clips (not only the steady ones), landings of
+    # sliding supports included; the stand segments hold no strides
+    checked = 0
+    for name, (motion, rig, sup, rep, _) in analysed.items():
+        if name not in {p.name for p in LOCOMOTION}:
+            continue
+        stand = [(s.start, s.end) for s in rep.segments if s.gait in ("stand", "rest")]
+        td = _landings(sup.contact)
+        ends = {k: {int(s): int(e) for s, e in sup.phases(FEET[k])} for k in range(4)}
+
+        def intervals(k):
+            t = td[k]
+            return [(int(a), int(b)) for a, b in zip(t[:-1], t[1:])
+                    if not any(a < e and b > s for s, e in stand)]
+
+        for k in range(4):
+            for a, b in intervals(k):
+                # the other feet's stride there: their landing intervals spanning the middle
+                mid = 0.5 * (a + b)
+                other = [y - x for j in range(4) if j != k for x, y in intervals(j) if x <= mid < y]
+                if len(other) < 2:
+                    continue
+                ratio = (b - a) / float(np.median(other))
+                checked += 1
+                # one stride: a missed landing doubles the interval, a split one halves it
+                assert ratio > 0.5, (name, FEET[k], a, b, ratio)
+                if ratio >= 1.5:
+                    # two strides of the others: the motion must show that the foot did not land
+                    assert not _comes_down(motion, rig, sup, k, ends[k][a], b), (name, FEET[k], a, b, ratio)
+    assert checked >= 150
+
+
+def test_the_braking_fore_paw_of_walkrun_001_slides_in_its_three_strides(analysed):
+    from mkmquad.analysis.slides import sliding_intervals
+    motion, rig, sup, rep, _ = analysed["dog_quad_walkrun_001.bvh"]
+    rf = sliding_intervals(sup)["RF"]
+    # the three strides between RF's still supports [704, 710) and [861, 884)
+    for lo, hi in ((744, 757), (780, 789), (816, 833)):
+        hits = [(s, e, v) for s, e, v in rf if s < hi and e > lo]
+        assert len(hits) == 1, (lo, hi, rf)
+        s, e, v = hits[0]
+        assert sup.contact[s:e, 1].all() and v > sup.thresholds["speed"]
+    still = [tuple(p) for p in sup.phases("RF").tolist() if 704 <= p[0] < 884]
+    assert still[0] == (704, 710) and still[-1][0] == 861 and len(still) == 5
+
+
+def test_duty_factors_are_in_range_on_the_steady_strides(analysed):
     # the locomotion clips (walk, trot, run); the jumps and the idle clip hold no steady gait
     checked = 0
     for name, (motion, rig, sup, rep, _) in analysed.items():
