@@ -111,11 +111,16 @@ def test_decode_onto_a_labrador_twice_the_size(clips, path):
     rest = np.median(np.linalg.norm(big.positions[:, kids] - big.positions[:, par[kids]], axis=-1), axis=0)
     bones = np.linalg.norm(pos[:, kids] - pos[:, par[kids]], axis=-1)
     assert np.abs(bones - rest).max() < 1e-9 * morph.leg_length
+    from mkmquad.analysis.slides import still_contact
+    from mkmquad.core.contact import phases_from_mask
     g = nm.ground_height
-    for foot in FEET:
+    still = still_contact(nm.supports)
+    for k, foot in enumerate(FEET):
         E = pos[:, skel.index(rig.legs[foot]["extremity"])]
-        for s, e in nm.supports.phases(foot):
+        # a still support pinned; a sliding one (a skidding paw) keeps its captured path
+        for s, e in phases_from_mask(still[:, k]):
             assert np.linalg.norm(E[s:e] - E[s], axis=-1).max() < 1e-3, (foot, s, e)
+        for s, e in nm.supports.phases(foot):
             assert E[s:e, 1].min() >= g - 1e-12, (foot, s, e)
 
 
