@@ -16,6 +16,8 @@ import pathlib
 import numpy as np
 import pytest
 
+from mkmquad.analysis.slides import still_contact
+from mkmquad.core.contact import phases_from_mask
 from mkmquad.core.motion import Motion
 from mkmquad.core.vocabulary import FEET
 from mkmquad.rigging import map_quadruped
@@ -51,10 +53,13 @@ def check_onto(nm, target):
     worst = max(errs, key=errs.get)
     assert errs[worst] < BONE_TOL * morph.leg_length, (worst, errs[worst])
     g = nm.ground_height
+    still = still_contact(nm.supports)
     for i, foot in enumerate(FEET):
         E = pos[:, skel.index(rig.legs[foot]["extremity"])]
-        for s, e in nm.supports.phases(foot):
+        # still supports pinned; a sliding support (a skidding paw) keeps its captured path
+        for s, e in phases_from_mask(still[:, i]):
             assert np.linalg.norm(E[s:e] - E[s], axis=-1).max() < SLIDE_TOL, foot
+        for s, e in nm.supports.phases(foot):
             assert E[s:e, 1].min() >= g - 1e-12, foot
     return pos, skel, report
 
