@@ -15,8 +15,9 @@ Two rules the automatic mapping applies to each leg chain before it places the r
      body's left axis more than 0.7 of its length) in the reference pose: a toe tip points
      down or forward;
   3. moving while its parent stays (with positions): over the 30 % of frames where the
-     parent moves least, the leaf's median displacement more than 1.5 times the
-     parent's (a toe tip in contact is the pivot of a rolling paw, it moves *less*).
+     pair moves least (the midpoint of leaf and parent: frames chosen by the parent's own
+     steps would favour those where its noise is small), the leaf's median displacement
+     more than 1.5 times the parent's (a toe tip in contact is the pivot of a rolling paw, it moves *less*).
      Both are read relative to the ground under the leg (:mod:`mkmquad.rigging.belt`,
      ``tree._Ctx.read_ground``), so a clip in place or with its root pinned gives the
      evidence of the clip that travels.
@@ -100,7 +101,10 @@ def leaf_evidence(ctx, chain, left, motion=True):
         sy, hy = ctx.ground_motion(y)
         sx, _ = ctx.ground_motion(x)
         dy, dx = _norm(sy), _norm(sx)
-        still = stillest(hy[1:], dy)
+        # The frames where the pair (the midpoint of parent and leaf) is stillest: frames
+        # chosen by the parent's own steps would pick those where its noise happened to be
+        # small, and a noisy toe tip would seem to move 1.5-2 times as much as it.
+        still = stillest(hy[1:], _norm(0.5 * (sy + sx)))
         floor = 1e-9 * max(ctx.size, 1e-12)
         my, mx = float(np.median(dy[still])), float(np.median(dx[still]))
         if mx > STILL_RATIO * my + floor:

@@ -67,6 +67,29 @@ def test_every_variant_maps_to_the_generators_roles(name):
         assert got["spine"] == truth["spine"], (kind, got["spine"])
 
 
+@pytest.mark.parametrize("name", _moving_samples())
+def test_capture_artefacts_do_not_change_the_roles(name):
+    """Every capture artefact at once (per-foot contact offsets, paw roll, soft tissue and
+    noise, a tilted floor: ``synth.artefacts.all_together``), three seeds, travelling and in
+    place: the generator's roles.  Soft-tissue noise made real toe tips read as nubs (the
+    leaf seemed to move 1.5-1.6 times as much as its parent over the parent's stillest
+    frames, chosen by the parent's own noisy steps)."""
+    exp = json.loads((SAMPLES / f"{name}.expected.json").read_text())
+    res = _synth(exp)
+    truth = res.truth["rig"]
+    m, contact = res.motion, np.asarray(res.contact, bool)
+    rig = map_quadruped(m.skeleton, m.positions)
+    for seed in (0, 1, 2):
+        noisy, _ = A.all_together(m, rig, contact, seed=seed)
+        variants = {"travelling": noisy}
+        if not float(exp.get("turn") or 0.0):
+            variants["in place"] = A.in_place(noisy, rig)[0]
+        for kind, v in variants.items():
+            got = map_quadruped(v.skeleton, v.positions).to_dict()
+            assert got["legs"] == truth["legs"], (seed, kind, got["legs"])
+            assert got["spine"] == truth["spine"], (seed, kind, got["spine"])
+
+
 def _roles(rig):
     d = rig.to_dict()
     return d["spine"], d["legs"]
