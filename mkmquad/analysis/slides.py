@@ -17,9 +17,11 @@ the docs):
    5 sigma fps)``): the foot neither lands nor lifts.  Central differences.
 4. **Bearing**: that joint moves backwards relative to the body by more than ``v``: its
    horizontal velocity minus the pelvis', along the body's axis (pelvis -> bust,
-   horizontal), is below ``-v``.  The body passes over a supporting foot; a swinging foot,
-   or a toe dragged along the floor, moves forwards relative to it (where it turns, noise
-   alone would pass a plain sign test).
+   horizontal), is below ``-v``; and over the floor it moves slower than the body (its
+   horizontal speed below the pelvis').  The body passes over a supporting foot; a swinging
+   foot, or a toe dragged along the floor, moves forwards relative to it (where it turns,
+   noise alone would pass a plain sign test); a foot that sweeps backwards faster than the
+   body moves is on a floor that moves (a root pinned at every frame), not skidding.
 5. **A landing without still support**: the run of frames in which that joint (the lowest
    one where none is low) moves backwards relative to the body holds no frame of a still
    support of that foot, a support phase of at least ``max(min_phase, 2)`` frames.  The foot
@@ -53,7 +55,8 @@ from mkmquad.analysis.runs import fill_runs, runs
 #: the rule as reported in ``thresholds["sliding"]["rule"]``
 RULE = ("sliding support: frames not in support where a distal joint is < h above the foot's contact "
         "level and the low joint of least vertical speed moves vertically slower than v and backwards "
-        "relative to the body (pelvis, along pelvis -> bust) faster than v, in a run of backward frames "
+        "relative to the body (pelvis, along pelvis -> bust) faster than v and over the floor slower than "
+        "the body, in a run of backward frames "
         "holding no support of >= max(min_phase, 2) frames of that foot; ends off the run's floor by more "
         "than refine_tolerance left out; at least max(min_phase, 2) frames")
 
@@ -155,14 +158,24 @@ def _candidates(sig, contact, v):
     slides), then checked on rule 3's joint."""
     low_j = sig["low_j"]
     t, k, j = np.nonzero(low_j & (np.abs(sig["vy"]) < v) & ~contact[..., None])
-    t, k, j = (a[_along(sig, t, k, j) < -v] for a in (t, k, j))
+    t, k, j = (a[_bearing(sig, t, k, j, v)] for a in (t, k, j))
     cand = np.zeros_like(contact)
     if t.size:
         cand[t, k] = True
         t, k = np.nonzero(cand)
         jj = np.argmin(np.where(low_j[t, k], np.abs(sig["vy"][t, k]), np.inf), axis=1)
-        cand[t, k] = _along(sig, t, k, jj) < -v
+        cand[t, k] = _bearing(sig, t, k, jj, v)
     return cand
+
+
+def _bearing(sig, t, k, j, v):
+    """Rule 4 at ``(t, k, j)``: the joint moves backwards relative to the body faster than
+    ``v``, and over the floor slower than the body (the body passes over it; a floor that
+    itself moves under a pinned root, or a paw kicked backwards, is no skid)."""
+    vel = _velocity(sig, t, k, j)
+    rv, ax = sig["root_v"][t], sig["ax"][t]
+    along = (vel[0] - rv[:, 0]) * ax[:, 0] + (vel[2] - rv[:, 2]) * ax[:, 1]
+    return (along < -v) & (np.hypot(vel[0], vel[2]) < np.hypot(rv[:, 0], rv[:, 2]))
 
 
 def _joint(sig, t, k, v):

@@ -162,6 +162,18 @@ def test_the_braking_fore_paw_of_walkrun_001_slides_in_its_three_strides(analyse
     assert still[0] == (704, 710) and still[-1][0] == 861 and len(still) == 5
 
 
+def test_a_root_pinned_at_every_frame_makes_no_skids():
+    # the stance feet then sweep backwards at the body's varying speed: a moving floor, which
+    # no belt describes; they are faster over it than the body, no braking paw
+    from mkmquad.analysis.slides import sliding_intervals
+    from mkmquad.analysis.supports import detect
+    from mkmquad.synth.artefacts import pinned_root
+    for p in LOCOMOTION:
+        motion, rig = _load(p)
+        pinned = pinned_root(motion, rig)[0]
+        assert sliding_intervals(detect(pinned, rig)) == {f: [] for f in FEET}, p.name
+
+
 def test_duty_factors_are_in_range_on_the_steady_strides(analysed):
     # the locomotion clips (walk, trot, run); the jumps and the idle clip hold no steady gait
     checked = 0
