@@ -87,6 +87,26 @@ def _untile(doc, cycle) -> None:
                              for r in clip(doc.get("support_states", []))]
 
 
+def loop_window(frames, cycle):
+    """The frames of the repeated clip that a window ``frames`` (or the whole clip, None) of a
+    one-cycle clip stands for: the same frames of the middle copy."""
+    n, off = int(cycle["frames"]), int(cycle["offset"])
+    a, b = frames if frames is not None else (0, n)
+    return a + off, b + off
+
+
+def loop_report(report, cycle):
+    """``report`` of a repeated one-cycle clip with its segments in the clip's own frames
+    (shifted to the middle copy, clipped to the clip; those outside dropped), as
+    :func:`_untile` does for the JSON."""
+    from dataclasses import replace
+    n, off = int(cycle["frames"]), int(cycle["offset"])
+    segs = tuple(replace(s, start=max(s.start - off, 0), end=min(s.end - off, n)) for s in report.segments
+                 if s.end - off > 0 and s.start - off < n - 1)
+    frames = None if report.frames is None else (report.frames[0] - off, report.frames[1] - off)
+    return replace(report, segments=segs, frames=frames)
+
+
 def _mark_rest(doc, rest) -> None:
     """Stationary segments (``stand``, ``unknown``) whose body is lowered over most of their
     frames become ``rest`` (docs/gait.md); the headline gait is recomputed."""

@@ -7,7 +7,7 @@ SVG show the first window, a PDF has one page per window.
 
 from __future__ import annotations
 
-from mkmquad.commands.gait import check_frames
+from mkmquad.commands.gait import check_frames, loop_report, loop_window
 from mkmquad.commands.gait_input import load_gait_input
 from mkmquad.commands.inputs import check_output, naming
 from mkmquad.commands.result import CommandResult
@@ -31,11 +31,17 @@ def run(input, output, *, frames=None, curves=False, automaton=False, height=Non
         inp = load_gait_input(input, units=units, up=up, fps=fps, joints=joints, role_map=role_map, take=take,
                               detection=DetectionSettings(height, speed, ground, min_phase, min_gap, pattern,
                                                           contact_levels),
-                              need_signals=curves and not automaton)
-        frames = check_frames(frames, inp.supports.n_frames)
-        report = analyse(inp.supports, inp.root, inp.hip_height, frames=frames)
+                              need_signals=curves and not automaton, cyclic=True)
+        sup = getattr(inp, "clip_supports", inp.supports)
+        frames = check_frames(frames, sup.n_frames)
+        if inp.cycle is None:
+            report = analyse(inp.supports, inp.root, inp.hip_height, frames=frames)
+        else:
+            # a one-cycle clip is analysed repeated, as by `gait`; drawn in its own frames
+            report = loop_report(analyse(inp.supports, inp.root, inp.hip_height, loop=True,
+                                         frames=None if frames is None else loop_window(frames, inp.cycle)),
+                                 inp.cycle)
     from mkmquad.render import charts, footfall_pages as pages
-    sup = inp.supports
     span = frames or (0, sup.n_frames)
     windows = pages.detail_windows(*span, sup.fps)
     long_range = len(windows) > 1

@@ -168,6 +168,10 @@ def test_a_window_of_a_one_stride_loop_agrees_with_the_loop(name, tmp_path):
         for f, x in seg["duty_factor"].items():
             assert win["duty_factor"][f] == pytest.approx(x, abs=0.01)
         assert res.summary[0].split(": ")[1].startswith(f"{n} frames")
+    # plot-gait analyses it as gait does (before: unknown, the clip alone holds no stride)
+    from mkmquad.commands import plot_gait
+    chart = plot_gait.run(str(path), str(tmp_path / "chart.png")).document
+    assert chart["gait"] == whole["gait"] and chart["speed"] == pytest.approx(whole["speed"], rel=1e-9)
     # every frame of the text and JSON is the clip's own
     for item in whole["segments"] + whole["strides"] + whole["support_states"]:
         assert 0 <= item["start"] < item["end"] <= n
