@@ -9,7 +9,7 @@ never adds frames, and it never shortens a stance in which the foot stays on its
 
 Every number derives from the noise ``sigma``, the planted feet's spread ``sigma_t``, the
 leg length (``PRED_FLOOR_REL L``) or the frame rate (``MAX_SHIFT_S``).  Vectorized over
-phase ends; the only loops run over the few candidate frames of an end.
+phase ends; the only loops run over the few candidate frames of an end and over the feet.
 """
 
 from __future__ import annotations
@@ -49,19 +49,28 @@ ARRIVE_STEPS = 3.0
 K_FOOTPRINT = 3.5
 #: hinge fit of the departure: frames after the phase it may use (at most), its grid
 #: (frames: the break to a twentieth of a frame), how many frames earlier than the offset
-#: test it may put the break, and the frames beyond HINGE_CAP limits it takes (one: further
-#: out a foot that accelerates away is no longer on a line)
+#: test it may put the break, and, where the departure is a line (fewer than HINGE_QUAD_MIN
+#: frames after the phase), the frames beyond HINGE_CAP limits it takes (one: further out a
+#: foot that accelerates away is no longer on a line)
 HINGE_AFTER = 3
 HINGE_STEP = 0.05
 HINGE_BACK = 2
 HINGE_CAP = 3.0
 HINGE_DEPARTED = 1
-#: the hinge assumes white noise about a fixed footprint: it is used only when the planted
-#: feet's spread about where they stand is at most this many noise sigmas and their
-#: deviations are not correlated from frame to frame (no smooth soft-tissue wobble, no roll)
+#: usable frames after the phase for the quadratic departure (three: one more than its two
+#: parameters, so that the residual, not the slope alone, tells where the break is)
+HINGE_QUAD_MIN = 3
+#: ends of one foot (lift-offs, or touchdowns) that make the pooled prior of its departure:
+#: a median and a MAD need a few
+HINGE_POOL_MIN = 4
+#: the hinge assumes white noise about a fixed footprint: it takes frames out only when the
+#: planted feet's spread about where they stand is at most this many noise sigmas and their
+#: deviations are not correlated from frame to frame (no smooth soft-tissue wobble, no roll);
+#: otherwise it may only keep frames the offset test took out
 HINGE_WHITE = 1.5
-#: ... and only where at least this many stance frames give the footprint
-HINGE_MIN_FRAMES = 6
+#: ... and only where at least this many stance frames give the footprint (those within
+#: K_FOOTPRINT sigma_t of it): as many as the offset test needs to define a path
+HINGE_MIN_FRAMES = MIN_PATH_FRAMES
 #: the smallest offset that counts, x L (clean data: numerical noise only)
 PRED_FLOOR_REL = 2e-4
 
@@ -309,39 +318,134 @@ def _sequential_trim(p, c, j, m, first, start, direction, sigma, ts, floor, shif
     return np.where(hit.any(axis=1), m - q0, 0)
 
 
-def _hinge_trim(x, ok, lim, m, shift_max, s_x):
-    """Frames ``(K,)`` the hinge takes out: least squares of ``x(t) = 0`` up to ``tau`` and
-    ``w (t - tau)`` after, over the candidates and the frames after the phase (``x (K, NA)``,
-    ``ok`` where usable), ``tau`` on a ``HINGE_STEP`` grid; frames ``t <= tau`` stay.  Frames
-    after the phase serve while a line describes the departure: up to the ``HINGE_DEPARTED``-th
-    one beyond ``HINGE_CAP`` limits ``lim``.  The break is the posterior median of ``tau``
-    (the residual sum of squares as a Gaussian likelihood with the offsets' noise ``s_x``)."""
-    na = x.shape[1]
+def _log_phi(z):
+    """``log Phi(z)`` of the standard normal distribution, vectorized (the erfc of Abramowitz
+    and Stegun 7.1.26, relative error < 1.5e-7, and the asymptotic tail below z = -5)."""
+    z = np.asarray(z, dtype=np.float64)
+    a = np.abs(z) / np.sqrt(2.0)
+    t = 1.0 / (1.0 + 0.3275911 * a)
+    poly = t * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429))))
+    tail = 0.5 * poly * np.exp(-a * a)                  # Phi(-|z|)
+    out = np.where(z >= 0, np.log1p(-tail), np.log(np.maximum(tail, 1e-300)))
+    zz = np.minimum(z, -5.0)
+    asym = -0.5 * zz * zz - np.log(-zz * np.sqrt(2.0 * np.pi)) + np.log1p(-1.0 / (zz * zz))
+    return np.where(z < -5.0, asym, out)
+
+
+def _hinge_logp(sums, s2, quad, mu, prec):
+    """Log posterior ``(K, G)`` of the break on its grid and the departure ``(w, q)`` at each
+    break, for the hinge's sums ``(s11, s12, s22, b1, b2, xx)`` (``(K, G)``), noise variance
+    ``s2 (K, 1)``: the Gaussian evidence of the linear model ``w d + q d^2`` (``quad``; else
+    ``w d``) under a Gaussian prior of mean ``mu (K, 2)`` and diagonal precision ``prec (K, 2)``
+    (zero: flat), times the prior's share of ``w >= 0``."""
+    s11, s12, s22, b1, b2, xx = sums
+    qd = quad[:, None]
+    pw, pq = prec[:, :1], np.where(qd, prec[:, 1:], 0.0)
+    mw, mq = mu[:, :1], np.where(qd, mu[:, 1:], 0.0)
+    a11 = s11 / s2 + pw
+    a12 = np.where(qd, s12 / s2, 0.0)
+    a22 = np.where(qd, s22 / s2 + pq, 1.0)
+    r1, r2 = b1 / s2 + pw * mw, np.where(qd, b2 / s2 + pq * mq, 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        det = a11 * a22 - a12 * a12
+        inv = 1.0 / np.where(det > 0, det, 1.0)
+        w = (a22 * r1 - a12 * r2) * inv
+        q = (a11 * r2 - a12 * r1) * inv
+        good = (det > 1e-12 * a11 * a22) & (s11 > 0)
+        logp = (-0.5 * (xx / s2 + pw * mw * mw + pq * mq * mq - (w * r1 + q * r2))
+                - 0.5 * np.log(np.where(good, det, 1.0)) + _log_phi(w / np.sqrt(a22 * inv)))
+    return np.where(good, logp, -np.inf), w, q
+
+
+def _pooled_prior(th, pool, group, s_x, pool_rows):
+    """Mean and diagonal precision ``(K, 2)`` of the prior of the departure ``(w, q)`` of each
+    end of ``pool_rows``: the median and ``1 / spread^2`` (spread 1.4826 MAD, at least
+    ``s_x``) of the fitted departures ``th (K, 2)`` of the ends ``pool`` of its ``group``,
+    where the group has at least ``HINGE_POOL_MIN`` of them (else zero precision: flat)."""
+    mu, prec = np.zeros_like(th), np.zeros_like(th)
+    for g in np.unique(group[pool]):               # the feet: at most four
+        sel = pool & (group == g)
+        if sel.sum() < HINGE_POOL_MIN:
+            continue
+        med = np.median(th[sel], axis=0)
+        spread = np.maximum(1.4826 * np.median(np.abs(th[sel] - med), axis=0), s_x[sel].min())
+        tgt = pool_rows & (group == g)
+        mu[tgt], prec[tgt] = med, 1.0 / spread ** 2
+    return mu, prec
+
+
+def _hinge_trim(x, ok, lim, m, shift_max, s_x, group=None):
+    """Frames ``(K,)`` the hinge takes out: ``x(t) = 0`` up to a break ``tau``, then a
+    departure, fitted to the offsets of the candidates and the frames after the phase
+    (``x (K, NA)``, ``ok`` where usable); frames ``t <= tau`` stay.
+
+    The departure is ``w d + q d^2`` (``d = t - tau``: a foot may leave at speed, a velocity
+    jump at the event, or from rest, accelerating) when at least ``HINGE_QUAD_MIN`` frames
+    after the phase are usable, else a line ``w d`` over the frames up to the
+    ``HINGE_DEPARTED``-th beyond ``HINGE_CAP`` limits ``lim`` (further out a foot that
+    accelerates away is no longer on a line).  ``tau`` has a uniform prior on a
+    ``HINGE_STEP`` grid; the posterior of ``tau`` is the evidence of the departure model
+    (:func:`_hinge_logp`: the Gaussian likelihood of the residual, noise ``s_x``, integrated
+    over the departure's parameters -- with a flat prior a break just before a frame would
+    fit that frame with any slope, however steep, as well as the true break does).  The
+    break is the posterior median: the Bayes answer for an event time uniform in the frame
+    interval.
+
+    ``group (K,)`` (the foot): the ends of one foot in a clip leave alike (a steady gait
+    repeats its strides), so once each end's departure is fitted with a flat prior, the
+    median and the spread (1.4826 MAD, at least ``s_x`` per frame) of those of its group
+    (``HINGE_POOL_MIN`` ends or more) are the prior of a second fit.
+    """
+    na, k = x.shape[1], x.shape[0]
     after = np.arange(na)[None, :] >= m[:, None]
     beyond = after & ok & (x > HINGE_CAP * lim)
     prior_beyond = np.cumsum(beyond, axis=1) - beyond
-    ok = ok & ~(after & (prior_beyond >= HINGE_DEPARTED))
+    quad = (after & ok).sum(axis=1) >= HINGE_QUAD_MIN                  # (K,)
+    use = np.where(quad[:, None], ok, ok & ~(after & (prior_beyond >= HINGE_DEPARTED)))
     tq = np.arange(na, dtype=np.float64)[None, None, :]
     taus = np.arange(-1.0, shift_max + 1e-9, HINGE_STEP)
-    xw = np.where(ok, x, 0.0)[:, None, :]                            # (K, 1, NA)
-    dlt = np.where(ok[:, None, :], np.maximum(tq - taus[None, :, None], 0.0), 0.0)   # (K, G, NA)
-    s2 = (dlt * dlt).sum(axis=2)
-    sxy = (dlt * xw).sum(axis=2)
-    sse = (xw * xw).sum(axis=2) - np.where(s2 > 0, sxy * sxy / np.maximum(s2, 1e-300), 0.0)
-    good = (s2 > 0) & (sxy > 0) & (taus[None, :] <= (m - HINGE_STEP + 1e-9)[:, None])
-    sse = np.where(good, sse, np.inf)
-    rows = np.arange(x.shape[0])
-    smin = sse[rows, np.argmin(sse, axis=1)]
-    found = np.isfinite(smin)
-    # the posterior median of the break (uniform prior on the grid, Gaussian noise of the
-    # offsets ``s_x``): the Bayes answer for an event time uniform in the frame interval; the
-    # least-squares break is pulled before a planted frame whose noise happens to be positive
+    d1 = np.where(use[:, None, :], np.maximum(tq - taus[None, :, None], 0.0), 0.0)   # (K, G, NA)
+    d2 = d1 * d1
+    xw = np.where(use, x, 0.0)[:, None, :]
+    sums = (d2.sum(axis=2), (d2 * d1).sum(axis=2), (d2 * d2).sum(axis=2), (d1 * xw).sum(axis=2),
+            (d2 * xw).sum(axis=2), (xw * xw).sum(axis=2))
+    s2 = (s_x * s_x)[:, None]
+    inside = taus[None, :] <= (m - HINGE_STEP + 1e-9)[:, None]
+    rows = np.arange(k)
+
+    def fit(mu, prec):
+        logp, w, q = _hinge_logp(sums, s2, quad, mu, prec)
+        logp = np.where(inside, logp, -np.inf)
+        best = np.argmax(logp, axis=1)
+        return logp, logp[rows, best], np.stack([w[rows, best], q[rows, best]], axis=1)
+
+    logp, top, th = fit(np.zeros((k, 2)), np.zeros((k, 2)))
+    if group is not None:
+        mu, prec = _pooled_prior(th, np.isfinite(top) & quad, group, s_x, quad)
+        if np.any(prec > 0):
+            logp, top, _ = fit(mu, prec)
+    found = np.isfinite(top)
     with np.errstate(invalid="ignore", over="ignore"):
-        lik = np.where(np.isfinite(sse), np.exp(-(sse - smin[:, None]) / (2.0 * s_x[:, None] ** 2)), 0.0)
+        lik = np.where(np.isfinite(logp), np.exp(logp - top[:, None]), 0.0)
     cum = np.cumsum(lik, axis=1)
     gi = np.argmax(cum >= 0.5 * cum[:, -1:], axis=1)
     planted = np.floor(np.where(found, taus[gi], 0.0) + 1e-9).astype(np.int64) + 1
     return np.where(found, np.clip(m - planted, 0, None), 0)
+
+
+def _hinge_offsets(p, c, j, m, first, nxt, n, na, ref):
+    """Offsets ``x (K, NA)`` of the candidates (``i < M``, frame ``first + i``) and of the
+    frames after the phase from the reference ``ref (K, NA, 3)``, along the direction in which
+    the first frame after the phase left it, and where they are usable (``ok``: before the
+    foot's next phase, at most ``HINGE_AFTER`` frames after the phase)."""
+    rows = np.arange(c.size)
+    ii = np.arange(na)[None, :]
+    u = first[:, None] + ii
+    q = _gather(p, np.minimum(u, n - 1), c[:, None], j[:, None]) - ref            # (K, NA, 3)
+    r = q[rows, m]
+    direction = r / np.maximum(_norm(r)[:, None], 1e-300)
+    ok = (u < np.minimum(nxt, n)[:, None]) & (ii < (m + HINGE_AFTER)[:, None])
+    return np.einsum("kac,kc->ka", q, direction), ok
 
 
 def _liftoff_trim(p, hj, contact, sigma, floor, shift_max, tol_sigma=None, smooth=False):
@@ -351,8 +455,10 @@ def _liftoff_trim(p, hj, contact, sigma, floor, shift_max, tol_sigma=None, smoot
     The stance's path (:func:`_path`) from the window of :func:`_stance_window`; for a still
     foot, its footprint over the whole phase (:func:`_footprint`).  The departure's direction:
     the first frame after the phase from the path.  The offset test of
-    :func:`_sequential_trim`, then, under white noise about a still footprint, the hinge
-    (:func:`_hinge_trim`), which may move the answer at most ``HINGE_BACK`` frames earlier.
+    :func:`_sequential_trim`, then the hinge (:func:`_hinge_trim`): under white noise, from
+    the footprint of every end that has ``HINGE_MIN_FRAMES`` frames in it, taking out at most
+    ``HINGE_BACK`` frames more; under deviations that are not white (a wobble, a roll), from
+    the stance's path, only keeping frames the offset test took out.
     """
     n = contact.shape[0]
     cols, st, en = runs(contact)
@@ -365,36 +471,48 @@ def _liftoff_trim(p, hj, contact, sigma, floor, shift_max, tol_sigma=None, smoot
     na = shift_max + HINGE_AFTER
     pred, gain, allowance, still = _path(y, valid, sigma, floor, na + 1)
     path0 = (pred, gain, allowance)
-    # a still foot's path: its footprint over the whole phase
-    n_fp = valid.sum(axis=1)
+    # (noise below the smallest offset that counts is numerical: no noise model to fit)
+    white = sigma > floor and (tol_sigma is None or tol_sigma <= HINGE_WHITE * sigma) and not smooth
+    # a still foot's path: its footprint over the whole phase; under white noise every end's
+    # footprint, for the hinge (a path fitted on the few frames of a short stance may read
+    # noise as a creep: whether the foot stands still is what the footprint's frames show)
+    fr = np.flatnonzero(np.ones(c.size, bool) if white else still)
     anchor = np.zeros((c.size, 3))
-    sr = np.flatnonzero(still)
-    if sr.size:
-        anchor[sr], n_fp_s = _footprint(p, c[sr], j[sr], s[sr], e[sr], PRED_WINDOW + shift_max,
-                                        max(K_FOOTPRINT * ts, floor))
-        n_fp = n_fp.copy()
-        n_fp[sr] = n_fp_s
+    n_fp = np.zeros(c.size, np.int64)
+    if fr.size:
+        anchor[fr], n_fp[fr] = _footprint(p, c[fr], j[fr], s[fr], e[fr], PRED_WINDOW + shift_max,
+                                          max(K_FOOTPRINT * ts, floor))
     use = still & (n_fp >= 2)
+    g_fp = np.sqrt(1.0 + 1.0 / np.maximum(n_fp, 1))
     pred = np.where(use[:, None, None], anchor[:, None, :], pred)
-    gain = np.where(use[:, None], np.sqrt(1.0 + 1.0 / np.maximum(n_fp, 1))[:, None], gain)
-    n_fp = np.where(use, n_fp, valid.sum(axis=1))
+    gain = np.where(use[:, None], g_fp[:, None], gain)
     rows = np.arange(c.size)
     r_out = _gather(p, e, c, j) - pred[rows, m + 1]
     direction = r_out / np.maximum(_norm(r_out)[:, None], 1e-300)
     trim = _sequential_trim(p, c, j, m, first, start, direction, sigma, ts, floor, shift_max, path0)
-    white = (tol_sigma is None or tol_sigma <= HINGE_WHITE * sigma) and not smooth
-    if sigma > 0 and white:
-        # offsets along the departure of the candidates (i < M) and of the frames after the
-        # phase, from the path extrapolated to them: candidate i is frame first + i
-        ii = np.arange(na)[None, :]
-        u = first[:, None] + ii
-        nxt = _next_start(cols, st, c, e, n)
-        ok = (u < np.minimum(nxt, n)[:, None]) & (ii < (m + HINGE_AFTER)[:, None])
-        x = ((_gather(p, np.minimum(u, n - 1), c[:, None], j[:, None]) - pred[:, 1:na + 1]) @ direction[:, :, None])[..., 0]
-        lim = (np.maximum(K_PRED * gain * ts, floor) + allowance)[:, 1:na + 1]
-        hinge = _hinge_trim(x, ok, lim, m, shift_max, np.maximum(gain[:, 1] * ts, 1e-300))
-        trim = np.where(still & (n_fp >= HINGE_MIN_FRAMES),
-                        np.maximum(trim, np.minimum(hinge, trim + HINGE_BACK)), trim)
+    nxt = _next_start(cols, st, c, e, n)
+    if white:
+        # under white noise about a still footprint: the hinge from the footprint, which may
+        # take out up to HINGE_BACK frames more than the offset test
+        hr = np.flatnonzero(n_fp >= HINGE_MIN_FRAMES)
+        if hr.size:
+            x, ok = _hinge_offsets(p, c[hr], j[hr], m[hr], first[hr], nxt[hr], n, na,
+                                   np.broadcast_to(anchor[hr, None, :], (hr.size, na, 3)))
+            s_x = np.maximum(g_fp[hr] * ts, floor)
+            lim = np.broadcast_to((K_PRED * s_x)[:, None], x.shape)
+            hinge = _hinge_trim(x, ok, lim, m[hr], shift_max, s_x, c[hr])
+            trim[hr] = np.maximum(trim[hr], np.minimum(hinge, trim[hr] + HINGE_BACK))
+    elif sigma > floor:
+        # deviations that are not white (a wobble, a roll): the hinge from the stance's path
+        # only keeps frames the offset test took out where the departure seen after the
+        # phase puts the break after them
+        hr = np.flatnonzero(trim > 0)
+        if hr.size:
+            x, ok = _hinge_offsets(p, c[hr], j[hr], m[hr], first[hr], nxt[hr], n, na, pred[hr, 1:na + 1])
+            s_x = np.maximum(gain[hr, 1] * ts, floor)
+            lim = (np.maximum(K_PRED * gain * ts, floor) + allowance)[hr, 1:na + 1]
+            hinge = _hinge_trim(x, ok, lim, m[hr], shift_max, s_x, c[hr])
+            trim[hr] = np.minimum(trim[hr], hinge)
     return np.minimum(trim, m), c, s, e
 
 

@@ -57,14 +57,10 @@ def test_as_written(results, name):
     assert r["timing_median"] <= 1.0, (name, r["timing_median"])
 
 
-#: Bounds before issue 11 (git history of this file): every draw >= 0.95 (hidden frames
-#: unscored on the feet that have them), resampled >= 0.95 with a median within one frame.
-#: The mean of the draws and the resampled bounds hold again; the every-draw bound does not
-#: yet: under 0.5 % L of white noise the 5-8-frame stances of the pace and the rotary gallop
-#: keep, in some draws, a frame the foot has left by 3-3.6 sigma (worst draw 0.921,
-#: bench/supports_accuracy.py; reported).  It is held at what the detector reaches, never
-#: lower than before this change (0.85 then).
-NOISE_EVERY_DRAW = 0.92
+#: Bounds before issue 11 (git history of this file), all held: every draw >= 0.95 (hidden
+#: frames unscored on the feet that have them), the mean of the draws >= 0.95, resampled >=
+#: 0.95 with a median within one frame.
+NOISE_EVERY_DRAW = 0.95
 NOISE_MEAN_OF_DRAWS = 0.95
 RESAMPLED_MIN = 0.95
 
@@ -85,8 +81,8 @@ def test_with_noise_every_draw(results, name):
 
 def test_hidden_frames_are_next_to_true_phases(results):
     """Hidden frames (the noise hides the event whatever the detector) are frames out of
-    support next to a true phase, at most two per phase.  (Before issue 11 the every-draw
-    bound failed only on feet with such frames; the trade-off above ended that.)"""
+    support next to a true phase, at most two per phase: leaving them out of the every-draw
+    bound's scoring cannot hide a miss anywhere else."""
     # Hidden frames are frames out of support next to a true phase, nothing else.
     for name, s in results.items():
         sigma = BENCH.NOISE_REL * BENCH.leg_length(s["motion"], s["rig"])
