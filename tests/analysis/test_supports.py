@@ -335,6 +335,29 @@ def test_hinge_locates_a_break_between_frames():
     hard = (2 - tb) * 0.02 < 0.003                  # the foot left less than 3 sigma from frame 2
     assert np.mean(trim[~hard] == 1) >= 0.95, np.mean(trim[~hard] == 1)
 
+@pytest.mark.parametrize("w,q", [(0.0, 10.0), (3.0, 6.0), (15.0, 2.0), (25.0, 0.0), (20.0, -2.0)])
+def test_hinge_locates_the_break_of_a_foot_leaving_from_rest_or_at_speed(w, q):
+    # Offsets (noise sigmas) of 3 candidates and 3 frames after: planted (0) up to a break tb
+    # uniform in (1, 2), then w d + q d^2 (d = t - tb): from rest accelerating, a slow start,
+    # a velocity jump, a fast line, a decelerating lift, 1 sigma of noise.  Frame 2 goes
+    # wherever it left at least 3 sigmas before it was sampled, and no answer is off by
+    # more than a frame; the ends of one foot (20 per group here) pooled do better still.
+    from mkmquad.analysis import boundary
+    rng = np.random.default_rng(7)
+    n = 2000
+    tb = 1 + rng.uniform(size=n)
+    d = np.maximum(np.arange(6.0)[None, :] - tb[:, None], 0)
+    x = w * d + q * d * d + rng.normal(0, 1.0, (n, 6))
+    args = (x, np.ones_like(x, bool), np.full_like(x, 3.0), np.full(n, 3), 3, np.full(n, 1.0))
+    flat = boundary._hinge_trim(*args)
+    pooled = boundary._hinge_trim(*args, np.arange(n) // 20)
+    hard = w * (2 - tb) + q * (2 - tb) ** 2 < 3.0
+    for trim in (flat, pooled):
+        assert np.all(np.abs(trim - 1) <= 1)
+        assert np.mean(trim[~hard] == 1) >= 0.95, np.mean(trim[~hard] == 1)
+    assert np.mean(pooled == 1) >= np.mean(flat == 1)
+
+
 def test_thresholds_parse():
     assert S.parse_threshold("0.05L", "height", 2.0) == pytest.approx(0.1)
     assert S.parse_threshold("5%L", "height", 2.0) == pytest.approx(0.1)
