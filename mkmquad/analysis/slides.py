@@ -128,9 +128,8 @@ def sliding_supports(motion, rig, supports) -> dict:
 
 
 def _signals(motion, rig, th) -> dict:
-    """Rule 1: the distal joints ``p`` (one contiguous ``(F, 4, 3)`` array per coordinate),
-    their heights ``hj`` above the foot's floor and ``low_j = hj < h`` (rule 2), vertical
-    velocities ``vy (F, 4, 3)``, the pelvis ``root (F, 3)`` and its velocity, and the body's
+    """Rule 1: the distal joints ``p (F, 4, 3, 3)``, their heights ``hj`` above the foot's floor and ``low_j = hj < h`` (rule 2), vertical
+    velocities ``vy (F, 4, 3)``, the pelvis' velocity ``root_v (F, 3)``, and the body's
     horizontal axis ``ax (F, 2)`` (pelvis -> bust, x and z); in the belt's frame for an
     in-place cycle."""
     n, fps, pos = motion.n_frames, float(motion.fps), motion.positions
@@ -141,13 +140,12 @@ def _signals(motion, rig, th) -> dict:
         # the belt's frame, as the detector saw the clip (a uniform shift: the body's axis
         # does not change)
         q = q - (np.arange(n) / fps)[:, None, None] * np.asarray(th["belt_velocity"], dtype=np.float64)
-    p = [np.ascontiguousarray(q[:, :12, c]).reshape(n, 4, 3) for c in range(3)]
+    p = q[:, :12].reshape(n, 4, 3, 3)
     levels = np.array([float(th["contact_levels"][f]) for f in FEET])
-    hj = _sup.height_above_floor(q[:, :12].reshape(n, 4, 3, 3), th.get("floor_slope") or (0.0, 0.0),
-                                 levels[None, :, None])
+    hj = _sup.height_above_floor(p, th.get("floor_slope") or (0.0, 0.0), levels[None, :, None])
     axis = q[:, 13, [0, 2]] - q[:, 12, [0, 2]]
     return {"n": n, "fps": fps, "p": p, "hj": hj, "low_j": hj < float(th["height"]),
-            "vy": _rate(p[1], fps), "root": q[:, 12], "root_v": _rate(q[:, 12], fps),
+            "vy": _rate(p[..., 1], fps), "root_v": _rate(q[:, 12], fps),
             "ax": axis / np.maximum(np.hypot(axis[:, 0], axis[:, 1]), 1e-12)[:, None]}
 
 
@@ -192,7 +190,8 @@ def _velocity(sig, t, k, j):
     n = sig["n"]
     t0, t1 = np.maximum(t - 1, 0), np.minimum(t + 1, n - 1)
     rate = sig["fps"] / (t1 - t0)
-    return np.stack([(pc[t1, k, j] - pc[t0, k, j]) * rate for pc in sig["p"]])
+    p = sig["p"]
+    return ((p[t1, k, j] - p[t0, k, j]) * rate[:, None]).T
 
 
 def _along(sig, t, k, j):
