@@ -6,8 +6,9 @@
   when it holds a single one.
 * :func:`tile`: the cycle repeated, the root's travel over one cycle added per copy, so that
   support detection and gait analysis see a steady motion with no cut at the clip ends.
-* :func:`with_root_motion`: an in-place clip (the belt speed found by support detection)
-  rebuilt as if captured on the ground: every joint moves on with the belt's travel.
+* :func:`with_root_motion`: an in-place clip (the belt found by support detection: a
+  constant velocity, or the ground's travel frame by frame) rebuilt as if captured on the
+  ground: every joint moves on with the ground's travel.
 * :func:`rest_frames`: frames where the body is stationary and lowered (sitting, lying).
 
 Every number is relative to the leg length ``L`` or the noise estimate (docs/gait.md,
@@ -97,19 +98,25 @@ def untile_contact(contact, n_frames: int, offset: int) -> np.ndarray:
     return c[offset:offset + n_frames].copy()
 
 
-def with_root_motion(motion, belt_velocity) -> "object":
-    """An in-place clip rebuilt as if captured on the ground: every joint moves by
-    ``-belt t`` (the stance feet, which swept backwards with the belt, now stand still).
+def with_root_motion(motion, belt) -> "object":
+    """An in-place clip rebuilt as if captured on the ground: every joint moves by minus the
+    ground's travel (the stance feet, which swept backwards with the ground, now stand still).
 
     Parameters
     ----------
-    belt_velocity : array_like, shape (3,)
-        The feet's velocity on the belt (m/s), as support detection reports it
-        (``thresholds["belt_velocity"]``).
+    belt : array_like, shape (3,) or (F, 3)
+        The feet's velocity on a constant belt (m/s), as support detection reports it
+        (``thresholds["belt_velocity"]``), or the ground's travel at each frame (metres, 0
+        at frame 0: :func:`mkmquad.analysis.ground.clip_travel`, for a ground that moves
+        frame by frame).
     """
-    v = np.asarray(belt_velocity, dtype=np.float64).reshape(3)
-    t = np.arange(motion.n_frames) / float(motion.fps)
-    shift = -(t[:, None] * v[None, :])
+    b = np.asarray(belt, dtype=np.float64)
+    if b.ndim == 2:
+        shift = -b.reshape(motion.n_frames, 3)
+    else:
+        v = b.reshape(3)
+        t = np.arange(motion.n_frames) / float(motion.fps)
+        shift = -(t[:, None] * v[None, :])
     return replace(motion, positions=motion.positions + shift[:, None, :], local_rotations=None,
                    local_translations=None)
 

@@ -34,6 +34,7 @@ import numpy as np
 from mkmquad.core.contact import SupportPhases
 from mkmquad.core.vocabulary import FEET, GRAVITY
 from mkmquad.analysis import feet as _sup
+from mkmquad.analysis import ground as _ground
 from mkmquad.analysis.boundary import K_VETO, MAX_SHIFT, MAX_SHIFT_S, PRED_FLOOR_REL, boundary_check
 from mkmquad.analysis.runs import clean_mask, fill_runs, runs
 from mkmquad.errors import ValidationError
@@ -276,7 +277,8 @@ def belt_velocity(low, root, fps: float, leg_length: float, noise: float = 0.0, 
     -------
     dict
         ``in_place`` (bool), ``velocity`` (3,) m/s (zero unless in place), ``speed``,
-        ``root_speed`` (net horizontal root speed, m/s), ``share``.
+        ``root_speed`` (net horizontal root speed, m/s), ``share``, ``feet_speed`` (the 95th
+        percentile of the feet's horizontal speeds, m/s; absent below 3 frames).
     """
     n = low.shape[0]
     out = {"in_place": False, "velocity": np.zeros(3), "speed": 0.0, "root_speed": 0.0, "share": 0.0}
@@ -291,7 +293,8 @@ def belt_velocity(low, root, fps: float, leg_length: float, noise: float = 0.0, 
     vel = (low[t + 1] - low[t - 1]) * (fps / 2.0)            # 3-D: a belt may be inclined
     # a root that travels at least IN_PLACE_ROOT_FRACTION of what the feet ever reach is no
     # in-place cycle (the belt is never faster than the feet): skip the mode search
-    if root_speed >= IN_PLACE_ROOT_FRACTION * float(np.quantile(np.hypot(vel[..., 0], vel[..., 2]), 0.95)):
+    out["feet_speed"] = float(np.quantile(np.hypot(vel[..., 0], vel[..., 2]), 0.95))
+    if root_speed >= IN_PLACE_ROOT_FRACTION * out["feet_speed"]:
         return out
     if joints is not None:
         # the velocity of the joint that is lowest at t, not of "the lowest point": where two
@@ -516,15 +519,17 @@ def detect(motion, rig, *, height=None, speed=None, ground=None, levels=None, mi
         Boundary check (step-based, never shortens a still stance).
     isolated : bool
         Single-frame supports.
-    belt : bool or sequence of 3 float, optional
-        ``None``: in-place cycles detected; ``False``: never; a velocity (m/s): imposed.
+    belt : bool or array_like, optional
+        ``None``: in-place cycles and per-frame grounds detected; ``False``: never; a
+        velocity ``(3,)`` (m/s) or the ground's step at each frame ``(F-1, 3)`` (m): imposed.
 
     Returns
     -------
     SupportPhases
         ``thresholds`` as :func:`mkmquad.analysis.supports.detect` plus ``contact_levels``
         ``{foot: m}``, ``contact_levels_auto``, ``floor_tilt_deg``, ``floor_slope``,
-        ``in_place``, ``belt_velocity``, ``belt_speed``, ``root_speed``.
+        ``in_place``, ``belt_velocity``, ``belt_speed``, ``root_speed``, ``belt_kind``
+        (``"still"``, ``"constant"`` or ``"per_frame"``).
     """
     _sup._check_inputs(motion, rig)
     cfg = _setup(motion, rig, height, speed, min_phase, min_gap)
@@ -535,7 +540,19 @@ def detect(motion, rig, *, height=None, speed=None, ground=None, levels=None, mi
     sigma = noise_sigma(kin["low"], rest_low <= np.quantile(rest_low, 1.0 / 3.0, axis=0))
     # 2. belt: an in-place cycle is seen in the belt's frame
     bt = _belt(motion, rig, belt, kin["low"], kin["arg"], cfg, sigma)
-    if bt["in_place"]:
+    if belt is None:
+        # or a ground that moves frame by frame (a root pinned at every frame): analysis/ground.py;
+        # like a constant belt, only under a root that does not travel
+        if bt["root_speed"] < IN_PLACE_ROOT_FRACTION * bt.get("feet_speed", 0.0):
+            bt = _ground.choose(motion, rig, cfg["p"], bt, L, fps)
+    captured = cfg["p"]
+    if bt.get("kind") == "per_frame":
+        cfg["p"] = cfg["p"] - _ground.travel(bt["steps"])[:, None, None, :]
+        kin = _kinematics(cfg["p"], fps)
+        # the noise again, in the ground's frame: the captured stance feet accelerated with it
+        rest_low = _pick(kin["rest"], kin["arg"])
+        sigma = noise_sigma(kin["low"], rest_low <= np.quantile(rest_low, 1.0 / 3.0, axis=0))
+    elif bt["in_place"]:
         shift = -(np.arange(n) / fps)[:, None] * bt["velocity"][None, :]      # (F, 3)
         cfg["p"] = cfg["p"] + shift[:, None, None, :]
         kin = _kinematics(cfg["p"], fps)
@@ -556,6 +573,17 @@ def detect(motion, rig, *, height=None, speed=None, ground=None, levels=None, mi
         # the clean-up rule (gaps < min_gap filled) holds on the final mask too
         contact = clean_mask(contact | add, 1, cfg["min_gap_f"])
     thresholds = _thresholds(cfg, dec, bt, levels is None, refine, moved, isolated, n_iso)
+    if bt.get("kind") == "per_frame" and belt is None:
+        # the per-frame ground measured again from the feet found in support
+        for _ in range(_ground.REFINE_PASSES):
+            again = detect(motion, rig, height=height, speed=speed, ground=ground, levels=levels,
+                           min_phase=min_phase, min_gap=min_gap, refine=refine, isolated=isolated,
+                           belt=_ground.refine(captured, contact, bt["steps"]))
+            contact = again.contact
+        again.thresholds["root_speed"] = float(bt["root_speed"])
+        again.thresholds["belt_source"] = "per-frame ground (most backward distal joint, then the feet in support)"
+        again.thresholds["ground_scores"] = bt["scores"]
+        return again
     if bt["in_place"] and belt is None:
         # the belt from the stance feet themselves: in the belt's frame they must not drift;
         # their mean drift over the phases is the error of the first estimate
@@ -607,6 +635,8 @@ def _belt(motion, rig, belt, low, arg, cfg, sigma) -> dict:
         fwd[1] = 0.0
         fwd = fwd / max(float(np.linalg.norm(fwd)), 1e-12)
         return belt_velocity(low, root, fps, cfg["L"], sigma, forward=fwd, joints=(cfg["p"], arg))
+    if np.ndim(belt) == 2:
+        return _ground.per_frame_belt(belt, fps)
     if belt is False:
         return {"in_place": False, "velocity": np.zeros(3), "speed": 0.0,
                 "root_speed": float(np.hypot(*(root[-1] - root[0])[[0, 2]]) / max((n - 1) / fps, 1e-12)),
@@ -699,6 +729,7 @@ def _thresholds(cfg, dec, bt, ground_auto, refine, moved, isolated, n_iso) -> di
         "in_place": bool(bt["in_place"]),
         "belt_velocity": [float(x) for x in bt["velocity"]], "belt_speed": float(bt["speed"]),
         "root_speed": float(bt["root_speed"]),
+        "belt_kind": bt.get("kind", "constant" if bt["in_place"] else "still"),
         "min_phase_s": float(cfg["min_phase_s"]), "min_gap_s": float(cfg["min_gap_s"]),
         "min_phase_frames": cfg["min_phase_f"], "min_gap_frames": cfg["min_gap_f"],
         "refine": bool(refine), "refined_ends": int(moved),

@@ -27,7 +27,8 @@ def run(input, output, *, height=None, speed=None, ground=None, min_phase=None, 
         if root_motion and th.get("in_place"):
             # the travel rebuilt at the belt speed: the clip encodes as if captured on the ground
             from mkmquad.analysis.cycles import with_root_motion
-            motion = with_root_motion(motion, th["belt_velocity"])
+            from mkmquad.analysis.ground import clip_travel
+            motion = with_root_motion(motion, clip_travel(motion, rig, supports))
             supports, pat = detect_with(motion, rig, det)
         elif root_motion:
             warnings.append(f"{input}: --root-motion: not an in-place cycle (the root travels at "

@@ -75,9 +75,10 @@ def load_gait_input(path, *, units=None, up=None, fps=None, joints=None, role_ma
     root, hip_h = root_and_hip_height(analysed, rig, asup.ground_height)
     ath = asup.thresholds or {}
     if ath.get("in_place"):
-        # the travel rebuilt at the belt speed: the gait speed is the belt speed
-        t = np.arange(analysed.n_frames) / float(analysed.fps)
-        root = root - t[:, None] * np.asarray(ath["belt_velocity"], dtype=np.float64)[None, :]
+        # the travel rebuilt (a constant belt, or the ground frame by frame): the gait speed is
+        # the ground's speed
+        from mkmquad.analysis.ground import clip_travel
+        root = root - clip_travel(analysed, rig, asup)
     signals = foot_signals(motion, rig, sup.ground_height, floor=sup.thresholds) if need_signals else None
     from mkmquad.analysis.slides import notices
     out = GaitInput(asup, root, hip_h, pat.value, signals, "motion",
