@@ -7,20 +7,19 @@ changes within every stride and with every change of speed.  Neither a still gro
 constant belt velocity (:func:`mkmquad.analysis.stance.belt_velocity`) describes it.
 
 Three readings of the ground are compared, as the rig mapping does
-(``mkmquad.rigging.tree._Ctx.read_ground``): still, a constant belt (the median step), and
-frame by frame (:func:`mkmquad.rigging.belt.ground_steps`: the step of the distal joint that
-moves furthest backwards along the body's forward axis).  Each foot is judged with the
-ground read from the *other* three feet, so that a foot is never still merely because it
-gave the ground its step; the reading in which the feet are stillest while they support
-holds (:func:`read`).  Per frame wins only when it makes them stiller than the better of
-the other two by at least ``PER_FRAME_MARGIN_REL`` of it.
+(``mkmquad.rigging.tree._Ctx.read_ground``): still, a constant belt, and frame by frame
+(:func:`steps`: the median step of the joints that move with the most backward one, the
+rule of :func:`mkmquad.rigging.belt.ground_steps` made robust to noise and to flight).  Each
+foot is judged, on the steps where another foot gives the ground its step too, with the
+ground read from the *other* feet, so that a foot is never still merely because it gave
+the ground its step; the reading in which the feet are stillest holds (:func:`read`).
 
 The frame-by-frame ground is then measured from the supports themselves (:func:`refine`):
 the median step of the feet detected in support at each frame; a step where no foot
 supports (flight) keeps the last supported one (a body in flight keeps its horizontal
-velocity).  Its cumulative sum (:func:`travel`) rebuilds the
-travel, so that the detector, the gait speed and ``encode --root-motion`` see the clip as
-if captured on the ground.
+velocity).  Its cumulative sum (:func:`travel`) rebuilds the travel, so that the detector,
+the gait speed and ``encode --root-motion`` see the clip as if captured on the ground
+(:func:`clip_travel`).  Every constant is documented in docs/supports.md.
 """
 
 from __future__ import annotations
@@ -34,8 +33,8 @@ from mkmquad.rigging.belt import ground_steps
 #: per frame must make the feet's stance motion smaller than in the better other reading
 #: by this fraction of it.  None is needed: read from the *other* feet, the per-frame
 #: ground carries their noise and their single supports, so on a still or constant ground
-#: it scores higher, never lower (15-50 % higher on the noisy samples and the real in-place
-#: Labrador clips); on a ground that moves frame by frame it scores 0-90 % of the others.
+#: it scores higher, never lower (12-48 % higher on the noisy dog walk and the real in-place
+#: Labrador clips); on the pinned real Labrador it scores 3.8-7 times lower.
 PER_FRAME_MARGIN_REL = 0.0
 #: ... and by more than this, x L per frame and foot: motion below a millionth of the leg
 #: length per frame is the rounding of the positions (a constant belt's stance feet keep it)
@@ -205,10 +204,9 @@ def read(d, fwd0, tol, low, leg_length: float = 0.0, constant=None) -> dict:
     return {"kind": kind, "scores": score, "margin": float(margin), "steps": int(co.sum())}
 
 
-def refine(p, contact, first, prev=None):
+def refine(p, contact, first):
     """The ground's step at each frame ``(F-1, 3)`` from the feet in support: the median of
-    the steps of the lowest-at-``t`` joint (with ``prev``, the previous estimate of the ground's
-    steps: the joint stillest on it) of every foot in support at both ``t`` and ``t+1``; a
+    the steps of the lowest-at-``t`` joint of every foot in support at both ``t`` and ``t+1``; a
     step with none keeps the last supported step (a body in flight keeps its horizontal
     velocity), steps before the first supported one take it; with no such step at all,
     ``first``.
@@ -220,14 +218,7 @@ def refine(p, contact, first, prev=None):
     c = np.asarray(contact, dtype=bool)
     both = c[:-1] & c[1:]                                             # (F-1, 4)
     d = np.diff(p, axis=0)                                            # (F-1, 4, 3, 3)
-    if prev is None:
-        arg = np.argmin(p[:-1, ..., 1], axis=2)                       # (F-1, 4)
-    else:
-        # the joint stillest on the previous estimate of the ground (a rolling paw keeps
-        # one joint on the ground while the others rise: the detector's own rule)
-        dev = d - np.asarray(prev, dtype=np.float64)[:, None, None, :]
-        dev[..., 1] = 0.0
-        arg = np.argmin(np.einsum("tkjc,tkjc->tkj", dev, dev), axis=2)
+    arg = np.argmin(p[:-1, ..., 1], axis=2)                           # (F-1, 4)
     flat = d.reshape(-1, 3, 3)
     s = flat[np.arange(flat.shape[0]), arg.ravel()].reshape(d.shape[0], 4, 3)
     s = np.where(both[..., None], s, np.nan)
@@ -313,6 +304,15 @@ def choose(motion, rig, p, bt, leg_length: float, fps: float) -> dict:
     fwd, tol, low = _first(motion, rig, p, leg_length, fps)
     return per_frame_belt(steps(p, fwd, tol=tol, low=low), fps, bt.get("root_speed", 0.0),
                           {k: float(v) for k, v in r["scores"].items()})
+
+
+def report(supports, bt):
+    """The last detection on the per-frame ground, with its record: ``root_speed`` (the
+    clip's, not the imposed ground's), ``belt_source``, ``ground_scores``."""
+    supports.thresholds["root_speed"] = float(bt["root_speed"])
+    supports.thresholds["belt_source"] = "per-frame ground (the joints moving with the most backward one, then the feet in support)"
+    supports.thresholds["ground_scores"] = bt["scores"]
+    return supports
 
 
 def clip_travel(motion, rig, supports) -> np.ndarray:

@@ -540,22 +540,8 @@ def detect(motion, rig, *, height=None, speed=None, ground=None, levels=None, mi
     sigma = noise_sigma(kin["low"], rest_low <= np.quantile(rest_low, 1.0 / 3.0, axis=0))
     # 2. belt: an in-place cycle is seen in the belt's frame
     bt = _belt(motion, rig, belt, kin["low"], kin["arg"], cfg, sigma)
-    if belt is None:
-        # or a ground that moves frame by frame (a root pinned at every frame): analysis/ground.py;
-        # like a constant belt, only under a root that does not travel
-        if bt["root_speed"] < IN_PLACE_ROOT_FRACTION * bt.get("feet_speed", 0.0):
-            bt = _ground.choose(motion, rig, cfg["p"], bt, L, fps)
     captured = cfg["p"]
-    if bt.get("kind") == "per_frame":
-        cfg["p"] = cfg["p"] - _ground.travel(bt["steps"])[:, None, None, :]
-        kin = _kinematics(cfg["p"], fps)
-        # the noise again, in the ground's frame: the captured stance feet accelerated with it
-        rest_low = _pick(kin["rest"], kin["arg"])
-        sigma = noise_sigma(kin["low"], rest_low <= np.quantile(rest_low, 1.0 / 3.0, axis=0))
-    elif bt["in_place"]:
-        shift = -(np.arange(n) / fps)[:, None] * bt["velocity"][None, :]      # (F, 3)
-        cfg["p"] = cfg["p"] + shift[:, None, None, :]
-        kin = _kinematics(cfg["p"], fps)
+    kin, sigma = _on_ground(cfg, bt, kin, sigma)
     if ground is not None:
         levels = [_sup._finite(ground, "ground height")] * 4
     # 3. thresholds, floor, decision, clean-up, second noise pass
@@ -573,25 +559,19 @@ def detect(motion, rig, *, height=None, speed=None, ground=None, levels=None, mi
         # the clean-up rule (gaps < min_gap filled) holds on the final mask too
         contact = clean_mask(contact | add, 1, cfg["min_gap_f"])
     thresholds = _thresholds(cfg, dec, bt, levels is None, refine, moved, isolated, n_iso)
+    opts = dict(height=height, speed=speed, ground=ground, levels=levels, min_phase=min_phase,
+                min_gap=min_gap, refine=refine, isolated=isolated)
     if bt.get("kind") == "per_frame" and belt is None:
         # the per-frame ground measured again from the feet found in support
         for _ in range(_ground.REFINE_PASSES):
-            again = detect(motion, rig, height=height, speed=speed, ground=ground, levels=levels,
-                           min_phase=min_phase, min_gap=min_gap, refine=refine, isolated=isolated,
-                           belt=_ground.refine(captured, contact, bt["steps"]))
-            contact = again.contact
-        again.thresholds["root_speed"] = float(bt["root_speed"])
-        again.thresholds["belt_source"] = "per-frame ground (most backward distal joint, then the feet in support)"
-        again.thresholds["ground_scores"] = bt["scores"]
-        return again
+            contact = (again := detect(motion, rig, **opts, belt=_ground.refine(captured, contact, bt["steps"]))).contact
+        return _ground.report(again, bt)
     if bt["in_place"] and belt is None:
         # the belt from the stance feet themselves: in the belt's frame they must not drift;
         # their mean drift over the phases is the error of the first estimate
         drift = _stance_drift(p, contact, fps)
         if drift is not None and np.hypot(drift[0], drift[2]) > 1e-9:
-            again = detect(motion, rig, height=height, speed=speed, ground=ground, levels=levels,
-                           min_phase=min_phase, min_gap=min_gap, refine=refine, isolated=isolated,
-                           belt=bt["velocity"] + drift)
+            again = detect(motion, rig, **opts, belt=bt["velocity"] + drift)
             again.thresholds["root_speed"] = float(bt["root_speed"])
             again.thresholds["belt_source"] = "stance feet (mode of low-foot velocities, then their drift)"
             return again
@@ -626,6 +606,24 @@ def _kinematics(p, fps) -> dict:
     return {"step": step, "rest": _rest(step, fps), "arg": arg, "low": low}
 
 
+def _on_ground(cfg, bt, kin, sigma):
+    """``(kin, sigma)`` of the distal joints seen on the ground (``cfg["p"]`` replaced): in the
+    belt's frame for a constant belt; for a ground that moves frame by frame (analysis/ground.py)
+    minus its travel, and the noise again in its frame (the captured stance feet accelerated
+    with the ground); unchanged on a still ground."""
+    fps, n = cfg["fps"], cfg["n"]
+    if bt.get("kind") == "per_frame":
+        cfg["p"] = cfg["p"] - _ground.travel(bt["steps"])[:, None, None, :]
+        kin = _kinematics(cfg["p"], fps)
+        rest_low = _pick(kin["rest"], kin["arg"])
+        return kin, noise_sigma(kin["low"], rest_low <= np.quantile(rest_low, 1.0 / 3.0, axis=0))
+    if bt["in_place"]:
+        shift = -(np.arange(n) / fps)[:, None] * bt["velocity"][None, :]      # (F, 3)
+        cfg["p"] = cfg["p"] + shift[:, None, None, :]
+        kin = _kinematics(cfg["p"], fps)
+    return kin, sigma
+
+
 def _belt(motion, rig, belt, low, arg, cfg, sigma) -> dict:
     """The belt of :func:`detect`: detected (``belt=None``), refused (``False``) or imposed."""
     root, fps, n = cfg["root"], cfg["fps"], cfg["n"]
@@ -634,7 +632,12 @@ def _belt(motion, rig, belt, low, arg, cfg, sigma) -> dict:
         fwd = (bust - root).mean(axis=0)
         fwd[1] = 0.0
         fwd = fwd / max(float(np.linalg.norm(fwd)), 1e-12)
-        return belt_velocity(low, root, fps, cfg["L"], sigma, forward=fwd, joints=(cfg["p"], arg))
+        bt = belt_velocity(low, root, fps, cfg["L"], sigma, forward=fwd, joints=(cfg["p"], arg))
+        # or a ground that moves frame by frame (a root pinned at every frame): analysis/ground.py;
+        # like a constant belt, only under a root that does not travel
+        if bt["root_speed"] < IN_PLACE_ROOT_FRACTION * bt.get("feet_speed", 0.0):
+            bt = _ground.choose(motion, rig, cfg["p"], bt, cfg["L"], fps)
+        return bt
     if np.ndim(belt) == 2:
         return _ground.per_frame_belt(belt, fps)
     if belt is False:
