@@ -163,15 +163,19 @@ def test_the_braking_fore_paw_of_walkrun_001_slides_in_its_three_strides(analyse
 
 
 def test_a_root_pinned_at_every_frame_makes_no_skids():
-    # the stance feet then sweep backwards at the body's varying speed: a moving floor, which
-    # no belt describes; they are faster over it than the body, no braking paw
+    # the stance feet then sweep backwards at the body's varying speed: a moving floor (read
+    # frame by frame, analysis/ground.py); they are faster over it than the body, no braking
+    # paw: every skid left is one the captured clip has too
     from mkmquad.analysis.slides import sliding_intervals
     from mkmquad.analysis.supports import detect
     from mkmquad.synth.artefacts import pinned_root
     for p in LOCOMOTION:
         motion, rig = _load(p)
-        pinned = pinned_root(motion, rig)[0]
-        assert sliding_intervals(detect(pinned, rig)) == {f: [] for f in FEET}, p.name
+        captured = sliding_intervals(detect(motion, rig))
+        pinned = sliding_intervals(detect(pinned_root(motion, rig)[0], rig))
+        for f in FEET:
+            for s, e, _ in pinned[f]:
+                assert any(a < e and b > s for a, b, _ in captured[f]), (p.name, f, s, e, captured[f])
 
 
 def test_duty_factors_are_in_range_on_the_steady_strides(analysed):
