@@ -59,20 +59,60 @@ def cycle_mismatch(positions, root_index: int) -> float:
     return float(np.max(np.linalg.norm(rel1 - rel0, axis=-1)))
 
 
-def is_cyclic(positions, root_index: int, leg_length: float, noise: float = 0.0) -> bool:
-    """True when the clip's last pose equals its first within ``max(CYCLE_TOL_REL L,
-    CYCLE_K sigma)`` (and the clip has at least ``CYCLE_MIN_FRAMES`` frames)."""
+def loop_turn(positions, root_index: int) -> float:
+    """The heading change (radians, about the vertical) that best maps the first pose onto the
+    last, both relative to the root's horizontal position (least squares over the joints)."""
+    p = np.asarray(positions, dtype=np.float64)
+    a = (p[0] - _horizontal(p[0, root_index]))[:, [0, 2]]
+    b = (p[-1] - _horizontal(p[-1, root_index]))[:, [0, 2]]
+    ok = np.all(np.isfinite(a), axis=1) & np.all(np.isfinite(b), axis=1)
+    a, b = a[ok], b[ok]
+    # rotation about Y maps (x, z) to (x cos + z sin, -x sin + z cos)
+    return float(np.arctan2(np.sum(a[:, 1] * b[:, 0] - a[:, 0] * b[:, 1]), np.sum(a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1])))
+
+
+def _turned(p, angle, about):
+    """Positions ``p (..., 3)`` turned by ``angle`` about the vertical through ``about (3,)``."""
+    c, s = np.cos(angle), np.sin(angle)
+    q = np.array(p, dtype=np.float64, copy=True)
+    x, z = q[..., 0] - about[0], q[..., 2] - about[2]
+    q[..., 0], q[..., 2] = about[0] + c * x + s * z, about[2] - s * x + c * z
+    return q
+
+
+def loop_kind(positions, root_index: int, leg_length: float, noise: float = 0.0):
+    """How the clip loops: ``(True, 0.0)`` when its last pose equals its first within
+    ``max(CYCLE_TOL_REL L, CYCLE_K sigma)`` (relative to the root's horizontal position),
+    ``(True, angle)`` when it does after turning by :func:`loop_turn` (a stride of a turning
+    path: repeated, each copy turns by as much), else ``(False, 0.0)``; a clip under
+    ``CYCLE_MIN_FRAMES`` frames never loops."""
     p = np.asarray(positions)
     if p.shape[0] < CYCLE_MIN_FRAMES:
-        return False
-    return cycle_mismatch(p, root_index) <= max(CYCLE_TOL_REL * leg_length, CYCLE_K * noise)
+        return False, 0.0
+    tol = max(CYCLE_TOL_REL * leg_length, CYCLE_K * noise)
+    if cycle_mismatch(p, root_index) <= tol:
+        return True, 0.0
+    angle = loop_turn(p, root_index)
+    first = _turned(p[0] - _horizontal(p[0, root_index]), angle, np.zeros(3))
+    turned = float(np.max(np.linalg.norm(p[-1] - _horizontal(p[-1, root_index]) - first, axis=-1)))
+    return (True, angle) if turned <= tol else (False, 0.0)
 
 
-def tile(motion, root_index: int, copies: int = TILE_COPIES):
+def is_cyclic(positions, root_index: int, leg_length: float, noise: float = 0.0) -> bool:
+    """True when the clip loops (:func:`loop_kind`: its last pose equals its first within
+    ``max(CYCLE_TOL_REL L, CYCLE_K sigma)``, turned or not), with at least
+    ``CYCLE_MIN_FRAMES`` frames."""
+    return loop_kind(positions, root_index, leg_length, noise)[0]
+
+
+def tile(motion, root_index: int, copies: int = TILE_COPIES, turn: float = 0.0):
     """The cycle ``motion`` (last frame = first frame + travel) repeated ``copies`` times.
 
     Frames ``0 .. P-1`` of copy ``k`` are the clip's frames ``0 .. P-1`` moved by ``k`` times
     the root's horizontal travel over the cycle; the last frame of the last copy closes it.
+    With ``turn`` (radians, :func:`loop_kind`), each copy is the previous one turned by
+    ``turn`` about the vertical through the root's first position and moved onto its last
+    (a turning path's strides).
 
     Returns
     -------
@@ -84,8 +124,16 @@ def tile(motion, root_index: int, copies: int = TILE_COPIES):
     p = motion.positions
     per = p.shape[0] - 1
     travel = loop_travel(p, root_index)
-    parts = [p[:per] + k * travel for k in range(copies)]
-    parts.append(p[per:per + 1] + (copies - 1) * travel)
+    if turn:
+        r0, r1 = _horizontal(p[0, root_index]), _horizontal(p[-1, root_index])
+        q, copy = [p], p
+        for _ in range(copies - 1):                     # a few copies
+            copy = _turned(copy, turn, r0) - r0 + r1
+            q.append(copy)
+        parts = [c[:per] for c in q] + [q[-1][per:per + 1]]
+    else:
+        parts = [p[:per] + k * travel for k in range(copies)]
+        parts.append(p[per:per + 1] + (copies - 1) * travel)
     tiled = np.concatenate(parts, axis=0)
     return (replace(motion, positions=tiled, local_rotations=None, local_translations=None),
             per * (copies // 2))

@@ -65,10 +65,11 @@ def load_gait_input(path, *, units=None, up=None, fps=None, joints=None, role_ma
     hind = float(np.mean([legs.get("LH", 0.0), legs.get("RH", 0.0)])) or float(th.get("leg_length", 1.0))
     rest = cycles.rest_frames(motion.positions[:, pel], sup.ground_height, hind, motion.fps)
     cycle, analysed, asup = None, motion, sup
-    if cyclic and cycles.is_cyclic(motion.positions, pel, float(th.get("leg_length", 1.0)),
-                                   float(th.get("noise", 0.0))):
+    loops, turn = (cycles.loop_kind(motion.positions, pel, float(th.get("leg_length", 1.0)),
+                                    float(th.get("noise", 0.0))) if cyclic else (False, 0.0))
+    if loops:
         # one cycle of a loop (docs/gait.md): analysed repeated, so a single stride has strides
-        analysed, offset = cycles.tile(motion, pel)
+        analysed, offset = cycles.tile(motion, pel, turn=turn)
         asup, _ = detect_with(analysed, rig, detection)
         cycle = {"frames": motion.n_frames, "offset": int(offset), "copies": cycles.TILE_COPIES}
         rest = None

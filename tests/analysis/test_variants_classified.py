@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import pathlib
 
+import numpy as np
 import pytest
 
 from mkmquad.synth import artefacts as A
@@ -34,7 +35,6 @@ def _moving_samples():
 
 
 def _frames_per_stride(truth_lh):
-    import numpy as np
     td = np.flatnonzero(np.diff(truth_lh.astype(int)) == 1) + 1
     return int(np.median(np.diff(td)))
 
@@ -46,9 +46,11 @@ def _variant(kind, motion, rig, truth):
     if kind == "single cycle in place":
         per = _frames_per_stride(truth[:, 2])
         m, _ = A.single_cycle(motion, truth, per, start=per // 3)
-        return A.in_place(m, rig)[0], {}
+        m, belt = A.in_place(m, rig)
+        return m, {"belt": belt}
     if kind == "in place":
-        return A.in_place(motion, rig)[0], {}
+        m, belt = A.in_place(motion, rig)
+        return m, {"belt": belt}
     if kind == "along x":
         return A.along_x(motion), {"up": "y", "units": "m"}
     if kind == "mm":
@@ -58,14 +60,10 @@ def _variant(kind, motion, rig, truth):
 
 @pytest.mark.parametrize("kind", ["single cycle", "single cycle in place", "in place", "along x", "mm"])
 @pytest.mark.parametrize("name", _moving_samples())
-def test_variant_is_classified_as_its_source(tmp_path, name, kind, request):
+def test_variant_is_classified_as_its_source(tmp_path, name, kind):
     from mkmquad.commands import gait
     from mkmquad.formats import save_motion
     exp = json.loads((SAMPLES / f"{name}.expected.json").read_text())
-    if float(exp.get("turn") or 0.0) and kind != "along x" and kind != "mm":
-        # a known miss, run so that a fix shows (strict): the variants come out `unknown`
-        request.applymarker(pytest.mark.xfail(strict=True, reason="a turning path is no loop (its heading "
-                                              "changes) and has no single belt velocity: `unknown`"))
     out = BENCH.synth_at({**exp, "noise": 0.0}, 60.0)
     assert out is not None
     motion, rig, truth = out
@@ -80,4 +78,7 @@ def test_variant_is_classified_as_its_source(tmp_path, name, kind, request):
     if "cycle" in kind:
         assert doc["cyclic"]
     if "in place" in kind:
-        assert doc["in_place"] and doc["belt_speed"] == pytest.approx(exp["speed"], rel=0.05)
+        # the belt's speed: the speed of the travel the variant removed (on a turning path its
+        # chord, below the path's speed, which is the gait speed)
+        belt = float(np.hypot(opts["belt"][0], opts["belt"][2]))
+        assert doc["in_place"] and doc["belt_speed"] == pytest.approx(belt, rel=0.05)
