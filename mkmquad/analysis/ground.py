@@ -204,12 +204,15 @@ def read(d, fwd0, tol, low, leg_length: float = 0.0, constant=None) -> dict:
     return {"kind": kind, "scores": score, "margin": float(margin), "steps": int(co.sum())}
 
 
-def refine(p, contact, first):
+def refine(p, contact, first, centre=None):
     """The ground's step at each frame ``(F-1, 3)`` from the feet in support: the median of
     the steps of the lowest-at-``t`` joint of every foot in support at both ``t`` and ``t+1``; a
     step with none keeps the last supported step (a body in flight keeps its horizontal
     velocity), steps before the first supported one take it; with no such step at all,
-    ``first``.
+    ``first``.  With ``centre (F-1, 3)``, the steps of the body's centre
+    (:func:`centre_steps`) in the clip, what a flight keeps is the ground's step *minus the centre's*: in
+    the air the centre of mass keeps its velocity, not the pinned joint (a galloping
+    dog's pelvis swings about it).
 
     ``p (F, 4, 3, 3)`` distal joints as captured, ``contact (F, 4)`` support mask,
     ``first (F-1, 3)`` the first estimate (:func:`steps`).
@@ -229,9 +232,10 @@ def refine(p, contact, first):
         g = np.nanmedian(s[have], axis=1)                             # (K, 3)
     # a step with no foot on the ground keeps the last supported step's (no horizontal force
     # in flight: the body keeps its velocity, the ground under it too); before the first, the first
+    c = np.zeros((d.shape[0], 3)) if centre is None else np.asarray(centre, dtype=np.float64)
     out = np.zeros((d.shape[0], 3))
-    out[have] = g
-    out = _hold(out, have)
+    out[have] = g - c[have]
+    out = _hold(out, have) + c
     out[:, 1] = 0.0
     return out
 
@@ -247,6 +251,15 @@ def travel(step):
 def _distal(motion, rig):
     from mkmquad.analysis.feet import distal_joints
     return np.take(motion.positions, distal_joints(motion, rig).ravel(), axis=1).reshape(motion.n_frames, 4, 3, 3)
+
+
+def centre_steps(motion, rig):
+    """Steps ``(F-1, 3)`` of the trunk's centre (midway between pelvis and bust): the body's
+    centre of mass as far as the trunk carries it (the legs' joints, many and swinging,
+    would weigh far more than their mass)."""
+    pos = motion.positions
+    mid = 0.5 * (pos[:, motion.skeleton.index(rig.spine["pelvis"])] + pos[:, motion.skeleton.index(rig.spine["bust"])])
+    return np.diff(np.asarray(mid, dtype=np.float64), axis=0)
 
 
 def _forward_of(motion, rig):
@@ -319,7 +332,8 @@ def clip_travel(motion, rig, supports) -> np.ndarray:
     """The ground's travel ``(F, 3)`` (metres) under a clip, as its support detection read it:
     zeros on a still ground, ``belt_velocity t`` for a constant belt, and for a ground moving
     frame by frame (``belt_kind: "per_frame"``) the cumulative :func:`refine` of the clip's
-    supports.  Subtracted from every joint, it rebuilds the clip as captured on the ground."""
+    still supports (a skidding paw, ``analysis.slides``, does not move with the ground).
+    Subtracted from every joint, it rebuilds the clip as captured on the ground."""
     th = supports.thresholds or {}
     n, fps = motion.n_frames, float(motion.fps)
     if not th.get("in_place"):
@@ -327,6 +341,7 @@ def clip_travel(motion, rig, supports) -> np.ndarray:
     if th.get("belt_kind") == "per_frame":
         p = _distal(motion, rig)
         fwd, tol, low = _first(motion, rig, p, float(th.get("leg_length", 1.0)), fps)
-        return travel(refine(p, supports.contact, steps(p, fwd, tol=tol, low=low)))
+        from mkmquad.analysis.slides import still_contact
+        return travel(refine(p, still_contact(supports), steps(p, fwd, tol=tol, low=low), centre_steps(motion, rig)))
     v = np.asarray(th.get("belt_velocity", (0.0, 0.0, 0.0)), dtype=np.float64).reshape(3)
     return (np.arange(n) / fps)[:, None] * v[None, :]
