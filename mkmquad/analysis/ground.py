@@ -319,6 +319,13 @@ def choose(motion, rig, p, bt, leg_length: float, fps: float) -> dict:
                           {k: float(v) for k, v in r["scores"].items()})
 
 
+def remeasure(motion, rig, p, contact, bt):
+    """The per-frame ground's steps ``(F-1, 3)`` measured again (:func:`refine`) from the
+    supports ``contact`` found on the previous estimate: ``p`` the distal joints as captured,
+    ``bt`` the record of :func:`per_frame_belt` (its ``steps``, the first estimate)."""
+    return refine(p, contact, bt["steps"], centre_steps(motion, rig))
+
+
 def report(supports, bt):
     """The last detection on the per-frame ground, with its record: ``root_speed`` (the
     clip's, not the imposed ground's), ``belt_source``, ``ground_scores``."""

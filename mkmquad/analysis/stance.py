@@ -563,9 +563,8 @@ def detect(motion, rig, *, height=None, speed=None, ground=None, levels=None, mi
                 min_gap=min_gap, refine=refine, isolated=isolated)
     if bt.get("kind") == "per_frame" and belt is None:
         # the per-frame ground measured again from the feet found in support
-        centre = _ground.centre_steps(motion, rig)
         for _ in range(_ground.REFINE_PASSES):
-            contact = (again := detect(motion, rig, **opts, belt=_ground.refine(captured, contact, bt["steps"], centre))).contact
+            contact = (again := detect(motion, rig, **opts, belt=_ground.remeasure(motion, rig, captured, contact, bt))).contact
         return _ground.report(again, bt)
     if bt["in_place"] and belt is None:
         # the belt from the stance feet themselves: in the belt's frame they must not drift;
