@@ -155,7 +155,9 @@ def foot_signals(motion, rig: QuadrupedRig, ground: float | None = None, floor=N
         [a, b]``, ``in_place``, ``belt_velocity [x, y, z]``): heights are then measured as the
         detector measures them, above the plane ``y = a x + b z + level`` of each foot, and
         for an in-place clip positions and speeds are in the belt's frame (``p - belt t``),
-        where a stance foot stands still.
+        where a stance foot stands still; with ``travel`` ``(F, 3)`` (a ground read frame by
+        frame: :func:`mkmquad.analysis.ground.clip_travel`), in the frame of that ground
+        (``p - travel``).
 
     Returns
     -------
@@ -167,7 +169,10 @@ def foot_signals(motion, rig: QuadrupedRig, ground: float | None = None, floor=N
     legs = leg_lengths(motion, rig)
     p = motion.positions[:, idx]                          # (F, 4, 3, 3)
     floor = floor or {}
-    if floor.get("in_place") and floor.get("belt_velocity") is not None:
+    if floor.get("travel") is not None:
+        # a ground read frame by frame, as the detector saw it
+        p = p - np.asarray(floor["travel"], dtype=np.float64)[:, None, None, :]
+    elif floor.get("in_place") and floor.get("belt_velocity") is not None:
         # as the detector sees an in-place cycle: the travel rebuilt, stance feet still
         belt = np.asarray(floor["belt_velocity"], dtype=np.float64).reshape(3)
         p = p - (np.arange(p.shape[0]) / fps)[:, None, None, None] * belt

@@ -80,13 +80,23 @@ def load_gait_input(path, *, units=None, up=None, fps=None, joints=None, role_ma
         # the ground's speed
         from mkmquad.analysis.ground import clip_travel
         root = root - clip_travel(analysed, rig, asup)
-    signals = foot_signals(motion, rig, sup.ground_height, floor=sup.thresholds) if need_signals else None
+    signals = foot_signals(motion, rig, sup.ground_height, floor=_floor(motion, rig, sup)) if need_signals else None
     from mkmquad.analysis.slides import notices
     out = GaitInput(asup, root, hip_h, pat.value, signals, "motion",
                     list(motion.warnings) + list(pat.warnings) + notices(sup, path))
     out.cycle, out.rest = cycle, rest
     out.clip_supports = sup          # detected on the clip itself (what detect-supports gives)
     return out
+
+
+def _floor(motion, rig, sup) -> dict:
+    """What :func:`~mkmquad.analysis.supports.foot_signals` needs to see the feet as the
+    detector did: the thresholds, and for a ground read frame by frame its travel."""
+    th = dict(sup.thresholds or {})
+    if th.get("in_place") and th.get("belt_kind") == "per_frame":
+        from mkmquad.analysis.ground import clip_travel
+        th["travel"] = clip_travel(motion, rig, sup)
+    return th
 
 
 def root_and_hip_height(motion, rig, ground):

@@ -156,3 +156,20 @@ def test_gait_and_root_motion_of_a_surging_pinned_clip(tmp_path, name):
     again = detect(rebuilt, rig)
     assert again.thresholds["belt_kind"] == "still"
     assert BENCH.f1_per_foot(truth, again.contact).min() >= 0.95
+
+
+def test_foot_signals_of_a_surging_pinned_clip_are_on_its_ground():
+    """The chart's curves (``plot-gait --curves``) see the feet as the detector does: on the
+    ground read frame by frame, the stance feet's speed is under ``v`` as on the travelling
+    clip, where with the mean ground velocity alone they sweep with the surge."""
+    from mkmquad.analysis.supports import foot_signals
+    from mkmquad.commands.gait_input import _floor
+    exp, (motion, rig, truth) = _case("dog_trot")
+    m, _ = _surged(motion, rig, truth, float(exp["speed"]))
+    sup = detect(m, rig)
+    v = sup.thresholds["speed"]
+    on_ground = foot_signals(m, rig, sup.ground_height, floor=_floor(m, rig, sup)).rest_speed
+    mean_belt = foot_signals(m, rig, sup.ground_height, floor=sup.thresholds).rest_speed
+    travelling = foot_signals(motion, rig, sup.ground_height).rest_speed
+    assert np.mean(on_ground[truth] < v) >= np.mean(travelling[truth] < v) - 0.02
+    assert np.mean(mean_belt[truth] < v) < np.mean(on_ground[truth] < v) - 0.2
