@@ -29,23 +29,10 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 SAMPLES = ROOT / "sample_motions"
 
 from bench import supports_accuracy as BENCH  # noqa: E402
+from tests.samples_moving import frames_per_stride, moving_samples  # noqa: E402
 
 #: the surge: amplitude of the ground's speed change, as a fraction of the travel speed
 SURGE_REL = 0.6
-
-
-def _moving_samples():
-    out = []
-    for p in sorted(SAMPLES.glob("*.expected.json")):
-        exp = json.loads(p.read_text())
-        if exp.get("gait") not in (None, "stand"):
-            out.append(p.name[: -len(".expected.json")])
-    return out
-
-
-def _stride_frames(truth_lh):
-    td = np.flatnonzero(np.diff(truth_lh.astype(int)) == 1) + 1
-    return float(np.median(np.diff(td)))
 
 
 def _surged(motion, rig, truth, speed):
@@ -58,7 +45,7 @@ def _surged(motion, rig, truth, speed):
     fwd = G.forward(bust, pel).mean(axis=0)
     fwd /= np.linalg.norm(fwd)
     t = np.arange(m.n_frames - 1) / m.fps
-    w = 2 * np.pi * 1.3 * m.fps / _stride_frames(truth[:, 2])
+    w = 2 * np.pi * 1.3 * m.fps / frames_per_stride(truth[:, 2])
     u = SURGE_REL * speed * np.cos(w * t) / m.fps        # step (m per frame) of the surge
     # a body in flight keeps its velocity: no surge change over a step with no foot on the ground
     held = np.flatnonzero((truth[:-1] & truth[1:]).any(axis=1))
@@ -77,7 +64,7 @@ def _case(name):
 
 
 @pytest.mark.parametrize("kind", ["pinned", "pinned surge"])
-@pytest.mark.parametrize("name", _moving_samples())
+@pytest.mark.parametrize("name", moving_samples())
 def test_pinned_supports_are_the_generators(name, kind):
     exp, (motion, rig, truth) = _case(name)
     if kind == "pinned":
@@ -97,7 +84,7 @@ def test_pinned_supports_are_the_generators(name, kind):
     assert th["belt_speed"] == pytest.approx(true_speed, rel=0.05)
 
 
-@pytest.mark.parametrize("name", _moving_samples())
+@pytest.mark.parametrize("name", moving_samples())
 def test_ground_steps_against_the_truth(name):
     """The ground's step measured from the supports equals pinned_root's truth (to rounding)
     with the generator's supports, and within the speed threshold with the detected ones."""
@@ -119,7 +106,7 @@ def test_ground_steps_against_the_truth(name):
     assert np.median(err) < SPEED_REL * L / 10 and np.mean(err) < SPEED_REL * L, (np.median(err), np.mean(err))
 
 
-@pytest.mark.parametrize("name", _moving_samples())
+@pytest.mark.parametrize("name", moving_samples())
 def test_still_and_constant_grounds_keep_their_reading(name):
     """The per-frame reading never wins on a clip captured on the ground, nor on an
     in-place cycle whose belt is constant."""

@@ -23,28 +23,15 @@ SAMPLES = ROOT / "sample_motions"
 
 
 from bench import supports_accuracy as BENCH  # noqa: E402
-
-
-def _moving_samples():
-    out = []
-    for p in sorted(SAMPLES.glob("*.expected.json")):
-        exp = json.loads(p.read_text())
-        if exp.get("gait") not in (None, "stand"):
-            out.append(p.name[: -len(".expected.json")])
-    return out
-
-
-def _frames_per_stride(truth_lh):
-    td = np.flatnonzero(np.diff(truth_lh.astype(int)) == 1) + 1
-    return int(np.median(np.diff(td)))
+from tests.samples_moving import frames_per_stride, moving_samples  # noqa: E402
 
 
 def _variant(kind, motion, rig, truth):
     if kind == "single cycle":
-        per = _frames_per_stride(truth[:, 2])
+        per = int(frames_per_stride(truth[:, 2]))
         return A.single_cycle(motion, truth, per, start=per // 3)[0], {}
     if kind == "single cycle in place":
-        per = _frames_per_stride(truth[:, 2])
+        per = int(frames_per_stride(truth[:, 2]))
         m, _ = A.single_cycle(motion, truth, per, start=per // 3)
         m, belt = A.in_place(m, rig)
         return m, {"belt": belt}
@@ -59,7 +46,7 @@ def _variant(kind, motion, rig, truth):
 
 
 @pytest.mark.parametrize("kind", ["single cycle", "single cycle in place", "in place", "along x", "mm"])
-@pytest.mark.parametrize("name", _moving_samples())
+@pytest.mark.parametrize("name", moving_samples())
 def test_variant_is_classified_as_its_source(tmp_path, name, kind):
     from mkmquad.commands import gait
     from mkmquad.formats import save_motion

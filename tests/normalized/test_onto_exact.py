@@ -94,7 +94,7 @@ def test_biped_style_onto_itself_twice_the_size(walk):
 
 
 def test_cli_onto_writes_exactly_the_target_joints(walk, tmp_path, run_cli):
-    from mkmquad.formats import load_motion, save_motion
+    from mkmquad.formats import save_motion
     src = tmp_path / "src.bvh"
     save_motion(walk.motion, src, precision=9)
     target = tmp_path / "big.bvh"
@@ -103,14 +103,8 @@ def test_cli_onto_writes_exactly_the_target_joints(walk, tmp_path, run_cli):
     assert run_cli("encode", src, "-o", tmp_path / "w.s4d").exit_code == 0
     r = run_cli("decode", tmp_path / "w.s4d", "--onto", target, "-o", tmp_path / "out.bvh")
     assert r.exit_code == 0, r.stderr
-    t, out = load_motion(target), load_motion(tmp_path / "out.bvh", units="m")
-    assert out.names == t.names and list(out.skeleton.parents) == list(t.skeleton.parents)
     # In the file: bones at the target's lengths up to the written precision (9 decimals).
-    par = np.asarray(t.skeleton.parents)
-    kids = np.flatnonzero(par >= 0)
-    lt = np.median(np.linalg.norm(t.positions[:, kids] - t.positions[:, par[kids]], axis=-1), axis=0)
-    lo = np.linalg.norm(out.positions[:, kids] - out.positions[:, par[kids]], axis=-1)
-    assert np.abs(lo - lt).max() < 1e-6
+    _assert_written_onto(target, tmp_path / "out.bvh")
 
 
 def test_onto_a_rig_with_twist_joints_in_its_legs(walk):
@@ -186,7 +180,14 @@ def test_cli_onto_an_in_place_labrador_writes_exactly_its_joints(labrador_target
     assert run_cli("encode", src, "--root-motion", "-o", tmp_path / "w.s4d").exit_code == 0
     r = run_cli("decode", tmp_path / "w.s4d", "--onto", target, "-o", tmp_path / "out.bvh")
     assert r.exit_code == 0, r.stderr
-    t, out = load_motion(target), load_motion(tmp_path / "out.bvh", units="m")
+    _assert_written_onto(target, tmp_path / "out.bvh")
+
+
+def _assert_written_onto(target, written):
+    """The decoded file has exactly the target's joints and hierarchy, and its bones the
+    target's lengths up to the written precision (the target is written with 9 decimals)."""
+    from mkmquad.formats import load_motion
+    t, out = load_motion(target), load_motion(written, units="m")
     assert out.names == t.names and list(out.skeleton.parents) == list(t.skeleton.parents)
     par = np.asarray(t.skeleton.parents)
     kids = np.flatnonzero(par >= 0)

@@ -22,20 +22,12 @@ import pytest
 from mkmquad.rigging import map_quadruped
 from mkmquad.synth import artefacts as A
 from mkmquad.synth import synthesize
+from tests.samples_moving import moving_samples
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SAMPLES = ROOT / "sample_motions"
 REAL = ROOT.parent / "shared" / "data" / "real" / "labrador"
 LABRADOR_MAP = ROOT / "tests" / "data" / "rigs" / "labrador_real.toml"
-
-
-def _moving_samples():
-    out = []
-    for p in sorted(SAMPLES.glob("*.expected.json")):
-        exp = json.loads(p.read_text())
-        if exp.get("gait") not in (None, "stand") and not float(exp.get("turn") or 0.0):
-            out.append(p.name[: -len(".expected.json")])
-    return out
 
 
 def _synth(exp):
@@ -56,7 +48,7 @@ def _variants(res):
             "root pinned": A.pinned_root(m, rig)[0], "single cycle pinned": A.pinned_root(cycle, rig)[0]}
 
 
-@pytest.mark.parametrize("name", _moving_samples())
+@pytest.mark.parametrize("name", moving_samples(turning=False))
 def test_every_variant_maps_to_the_generators_roles(name):
     exp = json.loads((SAMPLES / f"{name}.expected.json").read_text())
     res = _synth(exp)
@@ -67,7 +59,7 @@ def test_every_variant_maps_to_the_generators_roles(name):
         assert got["spine"] == truth["spine"], (kind, got["spine"])
 
 
-@pytest.mark.parametrize("name", _moving_samples())
+@pytest.mark.parametrize("name", moving_samples(turning=False))
 def test_capture_artefacts_do_not_change_the_roles(name):
     """Every capture artefact at once (per-foot contact offsets, paw roll, soft tissue and
     noise, a tilted floor: ``synth.artefacts.all_together``), three seeds, travelling and in
@@ -98,7 +90,7 @@ def _roles(rig):
 REAL_FILES = sorted(REAL.glob("*.bvh")) if REAL.is_dir() else []
 
 
-@pytest.mark.parametrize("name", _moving_samples()[::3])
+@pytest.mark.parametrize("name", moving_samples(turning=False)[::3])
 def test_any_translation_per_frame_maps_alike(name):
     """Every joint moved by the same random walk, a different translation at every frame
     (steps of 0.3 leg lengths, larger than any foot's): the ground's motion is read from
