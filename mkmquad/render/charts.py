@@ -69,7 +69,9 @@ def chart_title(source=None, fps=None, pattern=None, thresholds=None, report=Non
 
 
 def _draw_bars(ax, supports, fps, n, frames, w0, w1) -> None:
-    """One row per foot, a bar per support phase the window ``[w0, w1)`` shows."""
+    """One row per foot, a bar per support phase the window ``[w0, w1)`` shows; sliding
+    supports (``thresholds["sliding"]``) hatched over their bars."""
+    sliding = ((supports.thresholds or {}).get("sliding") or {}).get("feet") or {}
     for foot in FEET:
         ph = supports.phases(foot)
         # only the phases the window shows: a long clip's pages stay small
@@ -79,6 +81,13 @@ def _draw_bars(ax, supports, fps, n, frames, w0, w1) -> None:
         coll = ax.broken_barh(spans, (y - 0.32, 0.64), facecolors=FOOT_COLORS[foot],
                               edgecolors="none", label=foot)
         coll.set_gid(f"support-{foot}")
+        # a sliding support (the paw skids over the floor while it bears weight): hatched
+        # over its bar, so the chart shows where the detection counted a moving paw
+        slides = [(a, b) for a, b, *_ in sliding.get(foot, []) if b > w0 and a < w1]
+        if slides:
+            hatch = ax.broken_barh([(a / fps, (b - a) / fps) for a, b in slides], (y - 0.32, 0.64),
+                                   facecolors="none", edgecolors="white", hatch="////", linewidth=0.0)
+            hatch.set_gid(f"sliding-{foot}")
     ax.set_yticks([_ROW[f] for f in FEET], labels=list(FEET))
     for lab in ax.get_yticklabels():
         lab.set_color(FOOT_COLORS[lab.get_text()])
@@ -159,7 +168,8 @@ def footfall_chart(supports, report=None, signals=None, *, source=None, pattern=
     Parameters
     ----------
     supports : SupportPhases
-        One row per foot, top to bottom ``LF RF LH RH``; a bar per support phase.
+        One row per foot, top to bottom ``LF RF LH RH``; a bar per support phase, hatched
+        where the support slides (``thresholds["sliding"]``, :mod:`mkmquad.analysis.slides`).
     report : GaitReport, optional
         Gait segments drawn as shaded spans with their gait (and speed) above the bars.
     signals : FootSignals, optional

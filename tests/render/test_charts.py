@@ -171,3 +171,20 @@ def test_saved_chart_has_default_permissions(tmp_path, case):
     finally:
         os.umask(mask)
     assert (out.stat().st_mode & 0o777) == 0o644
+
+
+def test_sliding_supports_are_hatched_over_their_bars(case):
+    """A sliding support recorded in the thresholds (as ``analysis.slides`` records it) is
+    drawn hatched exactly over its frames, on its foot's row only; no record, no hatching."""
+    sp, rep, _ = case
+    (s, e), = [tuple(p) for p in sp.phases("RF")[1:2]]
+    thr = dict(sp.thresholds, sliding={"feet": {"LF": [], "RF": [[int(s), int(e), 1.2]], "LH": [], "RH": []}})
+    slid = SupportPhases(sp.contact, FPS, 0.0, thr)
+    ax = charts.footfall_chart(slid, rep).axes[0]
+    hatched = [c for c in ax.collections if (c.get_gid() or "").startswith("sliding-")]
+    assert [c.get_gid() for c in hatched] == ["sliding-RF"]
+    v = hatched[0].get_paths()[0].vertices
+    assert (round(float(v[:, 0].min()), 6), round(float(v[:, 0].max()), 6)) == (round(s / FPS, 6), round(e / FPS, 6))
+    assert hatched[0].get_hatch() == "////"
+    plain = charts.footfall_chart(sp, rep).axes[0]
+    assert not [c for c in plain.collections if (c.get_gid() or "").startswith("sliding-")]
