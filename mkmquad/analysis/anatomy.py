@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mkmquad.analysis.feet import height_above_floor
+from mkmquad.analysis.feet import belt_travel, height_above_floor
 from mkmquad.errors import ValidationError
 
 PATTERNS = ("plantigrade", "digitigrade", "unguligrade")
@@ -134,7 +134,7 @@ def _locomotion_supports(motion, rig, supports, th, L):
     root = motion.positions[:, motion.skeleton.index(rig.spine["pelvis"])].copy()
     belt = th.get("belt_velocity")
     if th.get("in_place") and belt is not None:
-        root = root - (np.arange(n) / fps)[:, None] * np.asarray(belt)[None, :]
+        root = root - belt_travel(n, fps, belt)
     half = max(1, int(round(0.25 * fps)))
     i0, i1 = np.clip(np.arange(n) - half, 0, n - 1), np.clip(np.arange(n) + half, 0, n - 1)
     d = root[i1] - root[i0]

@@ -86,6 +86,18 @@ def distal_joints(motion, rig) -> np.ndarray:
     return out
 
 
+def distal_positions(motion, rig) -> np.ndarray:
+    """Positions ``(F, 4, 3, 3)`` (metres, Y up) of :func:`distal_joints`: per frame, foot
+    ``LF RF LH RH`` and joint (distal, phalanx, extremity)."""
+    return np.take(motion.positions, distal_joints(motion, rig).ravel(), axis=1).reshape(motion.n_frames, 4, 3, 3)
+
+
+def belt_travel(n: int, fps: float, velocity) -> np.ndarray:
+    """The travel ``(n, 3)`` (metres) of a constant belt moving at ``velocity (3,)`` m/s, 0 at
+    frame 0: ``velocity t`` at ``t = frame / fps``."""
+    return (np.arange(n) / fps)[:, None] * np.asarray(velocity, dtype=np.float64).reshape(3)[None, :]
+
+
 def leg_lengths(motion, rig) -> np.ndarray:
     """Leg length per foot ``(4,)`` (metres): summed segments of the leg chain, median over frames.
 

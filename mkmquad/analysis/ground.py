@@ -28,6 +28,7 @@ import warnings
 
 import numpy as np
 
+from mkmquad.analysis.feet import HEIGHT_REL, SPEED_REL, belt_travel, distal_positions
 from mkmquad.rigging.belt import ground_steps
 
 #: per frame must make the feet's stance motion smaller than in the better other reading
@@ -248,11 +249,6 @@ def travel(step):
     return out
 
 
-def _distal(motion, rig):
-    from mkmquad.analysis.feet import distal_joints
-    return np.take(motion.positions, distal_joints(motion, rig).ravel(), axis=1).reshape(motion.n_frames, 4, 3, 3)
-
-
 def centre_steps(motion, rig):
     """Steps ``(F-1, 3)`` of the trunk's centre (midway between pelvis and bust): the body's
     centre of mass as far as the trunk carries it (the legs' joints, many and swinging,
@@ -283,16 +279,19 @@ def _first(motion, rig, p, leg_length: float, fps: float):
     """Forward axis, and the :func:`steps` options of support detection: ``tol`` =
     ``BELT_TOL_V`` speed thresholds ``SPEED_REL L/s`` per frame (as a stance foot's velocity
     on a constant belt), ``low`` the feet under the height floor ``HEIGHT_REL L``."""
-    from mkmquad.analysis.feet import HEIGHT_REL, SPEED_REL
-    return (_forward_of(motion, rig), BELT_TOL_V * SPEED_REL * leg_length / fps,
-            low_feet(p, HEIGHT_REL * leg_length))
+    return _forward_of(motion, rig), _tol(leg_length, fps), low_feet(p, HEIGHT_REL * leg_length)
+
+
+def _tol(leg_length: float, fps: float) -> float:
+    """:func:`steps`' ``tol`` for support detection (metres per frame): ``BELT_TOL_V`` speed
+    thresholds ``SPEED_REL L/s``, as a stance foot's velocity on a constant belt."""
+    return BELT_TOL_V * SPEED_REL * leg_length / fps
 
 
 def choose(motion, rig, p, bt, leg_length: float, fps: float) -> dict:
     """The belt of support detection once the per-frame reading had its say (:func:`read`):
     ``bt`` (still or constant, from ``stance.belt_velocity``) unless per frame wins, then
     :func:`per_frame_belt` of the first estimate :func:`steps` over all four feet."""
-    from mkmquad.analysis.feet import HEIGHT_REL, SPEED_REL
     n = p.shape[0]
     if n < 4:
         return bt
@@ -301,7 +300,7 @@ def choose(motion, rig, p, bt, leg_length: float, fps: float) -> dict:
     pos = motion.positions
     fwd0 = forward(pos[t, motion.skeleton.index(rig.spine["bust"])],
                    pos[t, motion.skeleton.index(rig.spine["pelvis"])])
-    h, tol = HEIGHT_REL * leg_length, BELT_TOL_V * SPEED_REL * leg_length / fps
+    h, tol = HEIGHT_REL * leg_length, _tol(leg_length, fps)
     y0, y1 = p[t, ..., 1].min(axis=2), p[t + 1, ..., 1].min(axis=2)
     level = np.quantile(y0, LOW_QUANTILE, axis=0)
     d, low = p[t + 1] - p[t], (y0 < level + h) & (y1 < level + h)
@@ -346,9 +345,8 @@ def clip_travel(motion, rig, supports) -> np.ndarray:
     if not th.get("in_place"):
         return np.zeros((n, 3))
     if th.get("belt_kind") == "per_frame":
-        p = _distal(motion, rig)
+        p = distal_positions(motion, rig)
         fwd, tol, low = _first(motion, rig, p, float(th.get("leg_length", 1.0)), fps)
         from mkmquad.analysis.slides import still_contact
         return travel(refine(p, still_contact(supports), steps(p, fwd, tol=tol, low=low), centre_steps(motion, rig)))
-    v = np.asarray(th.get("belt_velocity", (0.0, 0.0, 0.0)), dtype=np.float64).reshape(3)
-    return (np.arange(n) / fps)[:, None] * v[None, :]
+    return belt_travel(n, fps, th.get("belt_velocity", (0.0, 0.0, 0.0)))

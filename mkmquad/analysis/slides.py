@@ -139,7 +139,7 @@ def _signals(motion, rig, th) -> dict:
     if th.get("in_place"):
         # the belt's frame, as the detector saw the clip (a uniform shift: the body's axis
         # does not change)
-        q = q - (np.arange(n) / fps)[:, None, None] * np.asarray(th["belt_velocity"], dtype=np.float64)
+        q = q - _sup.belt_travel(n, fps, th["belt_velocity"])[:, None, :]
     p = q[:, :12].reshape(n, 4, 3, 3)
     levels = np.array([float(th["contact_levels"][f]) for f in FEET])
     hj = _sup.height_above_floor(p, th.get("floor_slope") or (0.0, 0.0), levels[None, :, None])

@@ -589,7 +589,7 @@ def _setup(motion, rig, height, speed, min_phase, min_gap) -> dict:
     min_phase_s = MIN_DURATION_REL * tau if min_phase is None else _sup._nonneg(min_phase, "min_phase")
     min_gap_s = MIN_DURATION_REL * tau if min_gap is None else _sup._nonneg(min_gap, "min_gap")
     return {"fps": fps, "n": motion.n_frames, "legs": legs, "L": L,
-            "p": np.take(pos, _sup.distal_joints(motion, rig).ravel(), axis=1).reshape(motion.n_frames, 4, 3, 3),
+            "p": _sup.distal_positions(motion, rig),
             "root": pos[:, motion.skeleton.index(rig.spine["pelvis"])],
             "h_user": _sup.parse_threshold(height, "height", L),
             "v_user": _sup.parse_threshold(speed, "speed", L),
@@ -618,8 +618,7 @@ def _on_ground(cfg, bt, kin, sigma):
         rest_low = _pick(kin["rest"], kin["arg"])
         return kin, noise_sigma(kin["low"], rest_low <= np.quantile(rest_low, 1.0 / 3.0, axis=0))
     if bt["in_place"]:
-        shift = -(np.arange(n) / fps)[:, None] * bt["velocity"][None, :]      # (F, 3)
-        cfg["p"] = cfg["p"] + shift[:, None, None, :]
+        cfg["p"] = cfg["p"] - _sup.belt_travel(n, fps, bt["velocity"])[:, None, None, :]
         kin = _kinematics(cfg["p"], fps)
     return kin, sigma
 

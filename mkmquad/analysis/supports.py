@@ -26,7 +26,8 @@ from mkmquad.rigging import QuadrupedRig
 from mkmquad.analysis.feet import (  # noqa: F401  (re-exported: the public names of support detection)
     EPS_FLOOR_REL, GROUND_BANDWIDTH_REL, GROUND_PEAK_FRACTION, HEIGHT_REL, ISOLATED_REST_MIN, K_EPS, K_H, K_V,
     MIN_DURATION_REL, NOISE_CLIP, NOISE_CLIP_GAIN, NOISE_MIN_SAMPLES, SPEED_REL, _check_inputs, _finite,
-    _joint_index, _nonneg, distal_joints, height_above_floor, leg_lengths, parse_threshold, refine_tolerance)
+    _joint_index, _nonneg, belt_travel, distal_joints, height_above_floor, leg_lengths, parse_threshold,
+    refine_tolerance)
 
 from mkmquad.analysis.runs import clean_mask  # noqa: F401  (re-exported: the clean-up rule)
 
@@ -174,8 +175,7 @@ def foot_signals(motion, rig: QuadrupedRig, ground: float | None = None, floor=N
         p = p - np.asarray(floor["travel"], dtype=np.float64)[:, None, None, :]
     elif floor.get("in_place") and floor.get("belt_velocity") is not None:
         # as the detector sees an in-place cycle: the travel rebuilt, stance feet still
-        belt = np.asarray(floor["belt_velocity"], dtype=np.float64).reshape(3)
-        p = p - (np.arange(p.shape[0]) / fps)[:, None, None, None] * belt
+        p = p - belt_travel(p.shape[0], fps, floor["belt_velocity"])[:, None, None, :]
     y = p[..., 1]
     levels = floor.get("contact_levels")
     if levels:

@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 from mkmquad.analysis import ground as G
+from mkmquad.analysis.feet import distal_positions
 from mkmquad.analysis.supports import detect
 from mkmquad.synth import artefacts as A
 
@@ -90,7 +91,7 @@ def test_ground_steps_against_the_truth(name):
     with the generator's supports, and within the speed threshold with the detected ones."""
     exp, (motion, rig, truth) = _case(name)
     m, steps = _surged(motion, rig, truth, float(exp["speed"]))
-    p = G._distal(m, rig)
+    p = distal_positions(m, rig)
     L = float(np.mean(detect(motion, rig).thresholds["leg_length"]))
     fwd, tol, low = G._first(m, rig, p, L, m.fps)
     first = G.steps(p, fwd, tol=tol, low=low)
