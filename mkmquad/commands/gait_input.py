@@ -75,12 +75,16 @@ def load_gait_input(path, *, units=None, up=None, fps=None, joints=None, role_ma
         rest = None
     root, hip_h = root_and_hip_height(analysed, rig, asup.ground_height)
     ath = asup.thresholds or {}
+    travel = None
     if ath.get("in_place"):
         # the travel rebuilt (a constant belt, or the ground frame by frame): the gait speed is
         # the ground's speed
         from mkmquad.analysis.ground import clip_travel
-        root = root - clip_travel(analysed, rig, asup)
-    signals = foot_signals(motion, rig, sup.ground_height, floor=_floor(motion, rig, sup)) if need_signals else None
+        travel = clip_travel(analysed, rig, asup)
+        root = root - travel
+    signals = (foot_signals(motion, rig, sup.ground_height,
+                            floor=_floor(motion, rig, sup, travel if analysed is motion else None))
+               if need_signals else None)
     from mkmquad.analysis.slides import notices
     out = GaitInput(asup, root, hip_h, pat.value, signals, "motion",
                     list(motion.warnings) + list(pat.warnings) + notices(sup, path))
@@ -89,13 +93,14 @@ def load_gait_input(path, *, units=None, up=None, fps=None, joints=None, role_ma
     return out
 
 
-def _floor(motion, rig, sup) -> dict:
+def _floor(motion, rig, sup, travel=None) -> dict:
     """What :func:`~mkmquad.analysis.supports.foot_signals` needs to see the feet as the
-    detector did: the thresholds, and for a ground read frame by frame its travel."""
+    detector did: the thresholds, and for a ground read frame by frame its travel (``travel``
+    when the caller has it already: ``clip_travel(motion, rig, sup)``)."""
     th = dict(sup.thresholds or {})
     if th.get("in_place") and th.get("belt_kind") == "per_frame":
         from mkmquad.analysis.ground import clip_travel
-        th["travel"] = clip_travel(motion, rig, sup)
+        th["travel"] = clip_travel(motion, rig, sup) if travel is None else travel
     return th
 
 
