@@ -29,7 +29,6 @@ import warnings
 import numpy as np
 
 from mkmquad.analysis.feet import HEIGHT_REL, SPEED_REL, belt_travel, distal_positions
-from mkmquad.rigging.belt import ground_steps
 
 #: per frame must make the feet's stance motion smaller than in the better other reading
 #: by this fraction of it.  None is needed: read from the *other* feet, the per-frame
@@ -55,13 +54,6 @@ READ_MAX_STEPS = 2048
 #: a foot's low level: this quantile of its lowest joint's heights (the floor under a clip
 #: where each foot supports for at least a few per cent of the frames)
 LOW_QUANTILE = 0.02
-#: the joints of each foot in the (F, 12, 3) view of the distal joints (F, 4, 3, 3)
-_LEGS = [[3 * k, 3 * k + 1, 3 * k + 2] for k in range(4)]
-
-
-def _flat(p):
-    p = np.asarray(p, dtype=np.float64)
-    return p.reshape(p.shape[0], -1, 3)
 
 
 def forward(bust, pelvis):
@@ -88,27 +80,21 @@ def _hold(g, have):
     return g[t[np.clip(np.searchsorted(t, np.arange(g.shape[0]), side="right") - 1, 0, None)]]
 
 
-def steps(p, fwd, legs=None, tol=None, low=None):
+def steps(p, fwd, tol, low=None):
     """The ground's horizontal step at each frame ``(F-1, 3)`` from the distal joints ``p (F, 4,
-    3, 3)`` of the feet ``legs`` (indices into ``FEET``; default all four).  Horizontal only: a
-    pinned root keeps heights (an inclined belt is the constant reading's).
+    3, 3)`` and the forward axis ``fwd (F, 3)``.  Horizontal only: a pinned root keeps heights
+    (an inclined belt is the constant reading's).
 
-    Without ``tol``: :func:`mkmquad.rigging.belt.ground_steps` (the most backward joint's
-    step).  With ``tol`` (metres per frame): the median step of the joints whose step along
-    the forward axis is within ``tol`` of the most backward one; the most backward alone is
-    the extreme of the stance joints' noise, biased backwards by one or two sigma a frame.
-    With ``low (F, 4)`` (:func:`low_feet`; needs ``tol``) only the joints of feet low at both
-    ends of the step count, and a step with none keeps the last one with some (flight).
+    The median step of the joints whose step along the forward axis is within ``tol``
+    (metres per frame) of the most backward one (the rule of
+    :func:`mkmquad.rigging.belt.ground_steps`, whose most backward joint alone is the extreme
+    of the stance joints' noise, biased backwards by one or two sigma a frame).  With ``low
+    (F, 4)`` (:func:`low_feet`) only the joints of feet low at both ends of the step count, and
+    a step with none keeps the last one with some (flight).
     """
-    legs = list(range(4) if legs is None else legs)
-    if tol is None:
-        g = ground_steps(_flat(p), [_LEGS[k] for k in legs], fwd)
-        g[:, 1] = 0.0
-        return g
-    p = np.asarray(p, dtype=np.float64)[:, legs]
-    lw = None if low is None else np.asarray(low, dtype=bool)[:, legs]
-    return _steps_of(np.diff(p, axis=0), np.asarray(fwd, dtype=np.float64)[:-1], tol,
-                     None if lw is None else lw[:-1] & lw[1:])
+    lw = None if low is None else np.asarray(low, dtype=bool)
+    d = np.diff(np.asarray(p, dtype=np.float64), axis=0)
+    return _steps_of(d, np.asarray(fwd, dtype=np.float64)[:-1], tol, None if lw is None else lw[:-1] & lw[1:])
 
 
 def _steps_of(d, fwd0, tol, low, near_mask=False):
